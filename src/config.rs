@@ -1,0 +1,542 @@
+//! Every planner parameter in one struct, with the paper's defaults.
+//!
+//! Where the paper is silent the default is the authors' reference implementation's value
+//! (see `shared/spec/adap-rpf-algorithm.md`); every default that differs from the paper is
+//! listed in the README with its reason. [`PlannerConfig::validate`] rejects a configuration
+//! with an error naming the field, so a bad file never reaches the control loop.
+
+use crate::capacity::{HISTORY, MAX_HORIZON, MAX_SAMPLES, NUM_CANDIDATES};
+use core::fmt;
+use serde::{Deserialize, Serialize};
+
+/// What is wrong with a configuration value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Problem {
+    /// NaN or infinite.
+    NotFinite,
+    /// Must be ≥ 0.
+    Negative,
+    /// Must be > 0.
+    NotPositive,
+    /// Larger than the compile-time capacity (or another upper bound).
+    TooLarge,
+    /// A lower bound that is not below its upper bound.
+    NotBelowUpper,
+    /// Outside the range the algorithm is defined for.
+    OutOfRange,
+}
+
+/// A rejected configuration: which field, and why.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ConfigError {
+    /// Dotted path of the field, e.g. `sample.r_min`.
+    pub field: &'static str,
+    /// The problem.
+    pub problem: Problem,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let why = match self.problem {
+            Problem::NotFinite => "must be a finite number",
+            Problem::Negative => "must not be negative",
+            Problem::NotPositive => "must be greater than zero",
+            Problem::TooLarge => "exceeds the compile-time capacity or its upper bound",
+            Problem::NotBelowUpper => "must be smaller than its upper bound",
+            Problem::OutOfRange => "is outside its valid range",
+        };
+        write!(f, "configuration field `{}` {}", self.field, why)
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for ConfigError {}
+
+/// How a track's velocity is estimated from its history.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityEstimator {
+    /// (newest − oldest) / (t_newest − t_oldest) over the window.
+    EndPoints,
+    /// Least-squares line through the window's timestamped positions.
+    LeastSquares,
+}
+
+/// Which predicted step the occlusion cost looks at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OcclusionStep {
+    /// t + N, the end of the horizon (the paper, Eq. 5).
+    Horizon,
+    /// The candidate's arrival step k_i (the reference implementation).
+    Arrival,
+}
+
+/// Prediction (paper Sec. III-A).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PredictConfig {
+    /// Observations used per track, ≤ [`HISTORY`] (reference 8).
+    pub history: usize,
+    /// Velocity estimator.
+    pub velocity: VelocityEstimator,
+    /// A track not seen for longer than this is dropped, seconds (until then it is
+    /// extrapolated from its last observation).
+    pub max_unseen_s: f32,
+    /// Speeds below this (m/s) count as standing still: the target's last heading is kept.
+    pub still_speed: f32,
+}
+
+impl Default for PredictConfig {
+    fn default() -> Self {
+        Self {
+            history: 8,
+            velocity: VelocityEstimator::EndPoints,
+            max_unseen_s: 1.0,
+            still_speed: 0.05,
+        }
+    }
+}
+
+/// Adaptive trajectory sampling (paper Sec. III-B).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SampleConfig {
+    /// Candidates per cycle, ≤ [`NUM_CANDIDATES`] (paper 50).
+    pub candidates: usize,
+    /// Inner radius of the semi-annulus, m (reference 0.8).
+    pub r_min: f32,
+    /// Outer radius, m (reference 3.0).
+    pub r_max: f32,
+    /// Occlusion weight (paper 10).
+    pub w_occ: f32,
+    /// Proximity weight (paper 1).
+    pub w_prox: f32,
+    /// Distance weight (paper 10).
+    pub w_dist: f32,
+    /// Travel weight (paper 1; the reference code has 0.5).
+    pub w_trav: f32,
+    /// Stickiness weight (paper 0.5; the reference code has 1).
+    pub w_stick: f32,
+    /// Proximity threshold d_max, m (paper 1.2; reference 2.5).
+    pub d_max: f32,
+    /// Proximity collision bound ε, m (reference 1e-6).
+    pub prox_eps: f32,
+    /// Penalty M; also the rejection threshold of the total cost (paper 1000).
+    pub big_m: f32,
+    /// Desired following distance d*, m (paper 1.5).
+    pub d_star: f32,
+    /// Speed assumed to reach a candidate when computing its arrival step, m/s (reference 1).
+    pub v_assumed: f32,
+    /// Predicted step at which occlusion is evaluated.
+    pub occlusion_step: OcclusionStep,
+    /// Height of the virtual panoramic camera, m (reference 0.5).
+    pub camera_height: f32,
+    /// Radius of the cylinder that stands for a person, m (reference 0.4).
+    pub person_radius: f32,
+    /// Height of that cylinder, m (reference 1.7).
+    pub person_height: f32,
+    /// Skip pedestrians farther from the camera than the target (they cannot occlude it).
+    /// The reference counts them (false).
+    pub skip_behind_target: bool,
+    /// Re-select the following point only every this many cycles (reference 3; 1 = always).
+    pub reselect_every: u32,
+    /// ... or when the robot is farther than this from the current point, m (reference 3.75).
+    pub reselect_distance: f32,
+    /// Target slower than this (m/s) and robot within [`Self::hold_distance`]: command zero.
+    pub hold_speed: f32,
+    /// See [`Self::hold_speed`], m (reference 1.5).
+    pub hold_distance: f32,
+}
+
+impl Default for SampleConfig {
+    fn default() -> Self {
+        Self {
+            candidates: NUM_CANDIDATES,
+            r_min: 0.8,
+            r_max: 3.0,
+            w_occ: 10.0,
+            w_prox: 1.0,
+            w_dist: 10.0,
+            w_trav: 1.0,
+            w_stick: 0.5,
+            d_max: 1.2,
+            prox_eps: 1e-6,
+            big_m: 1000.0,
+            d_star: 1.5,
+            v_assumed: 1.0,
+            occlusion_step: OcclusionStep::Horizon,
+            camera_height: 0.5,
+            person_radius: 0.4,
+            person_height: 1.7,
+            skip_behind_target: false,
+            reselect_every: 3,
+            reselect_distance: 3.75,
+            hold_speed: 0.05,
+            hold_distance: 1.5,
+        }
+    }
+}
+
+/// Prediction-aware MPPI (paper Sec. III-C).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MppiConfig {
+    /// Rollouts per cycle K, ≤ [`MAX_SAMPLES`] (reference 500).
+    pub samples: usize,
+    /// Temperature λ (reference 1.0).
+    pub lambda: f32,
+    /// Standard deviation of the linear-velocity perturbation, m/s (reference √2).
+    pub std_v: f32,
+    /// Standard deviation of the angular-velocity perturbation, rad/s (reference √0.8).
+    pub std_omega: f32,
+    /// Goal-tracking weight (reference 1.0).
+    pub w_goal: f32,
+    /// Encroachment weight (reference 4.0).
+    pub w_enc: f32,
+    /// Control-effort weight (reference 0.1).
+    pub w_u: f32,
+    /// Safety margin d_safe around every predicted pedestrian, m (paper 1.2).
+    pub d_safe: f32,
+    /// Keep-clear radius around the (predicted) target itself, m; 0 disables it. Not in
+    /// the paper: a real robot must never drive into the person it follows.
+    pub target_clearance: f32,
+    /// Weight of the target keep-clear term (same form as encroachment).
+    pub w_target: f32,
+    /// Seed of the deterministic noise generator.
+    pub seed: u64,
+}
+
+impl Default for MppiConfig {
+    fn default() -> Self {
+        Self {
+            samples: 500,
+            lambda: 1.0,
+            std_v: core::f32::consts::SQRT_2,
+            std_omega: 0.894_427_2,
+            w_goal: 1.0,
+            w_enc: 4.0,
+            w_u: 0.1,
+            d_safe: 1.2,
+            target_clearance: 0.8,
+            w_target: 4.0,
+            seed: 0x5eed_ada9,
+        }
+    }
+}
+
+/// Velocity limits of the base, applied to every rollout and to the output.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Limits {
+    /// Lowest linear velocity, m/s (reference 0).
+    pub v_min: f32,
+    /// Highest linear velocity, m/s (reference 2).
+    pub v_max: f32,
+    /// Lowest angular velocity, rad/s (reference −π/2).
+    pub omega_min: f32,
+    /// Highest angular velocity, rad/s (reference π/2).
+    pub omega_max: f32,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            v_min: 0.0,
+            v_max: 2.0,
+            omega_min: -core::f32::consts::FRAC_PI_2,
+            omega_max: core::f32::consts::FRAC_PI_2,
+        }
+    }
+}
+
+/// The ablation switches of the paper's Table II: one planner, configured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Ablation {
+    /// Adaptive sampling on; off = a fixed relative following point d* behind the target.
+    pub adaptive_sampling: bool,
+    /// Use predictions when scoring candidates; off = current positions held static.
+    pub predict_in_sampling: bool,
+    /// Use predictions in MPPI (goal trajectory and encroachment); off = static.
+    pub predict_in_mppi: bool,
+}
+
+impl Default for Ablation {
+    fn default() -> Self {
+        Self {
+            adaptive_sampling: true,
+            predict_in_sampling: true,
+            predict_in_mppi: true,
+        }
+    }
+}
+
+/// All planner parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// Control / prediction step, s (paper 0.1).
+    pub dt: f32,
+    /// Prediction and MPPI horizon N = T in steps, ≤ [`MAX_HORIZON`] (reference 25).
+    pub horizon: usize,
+    /// Prediction.
+    pub predict: PredictConfig,
+    /// Candidate sampling and scoring.
+    pub sample: SampleConfig,
+    /// MPPI.
+    pub mppi: MppiConfig,
+    /// Velocity limits.
+    pub limits: Limits,
+    /// Ablation switches.
+    pub ablation: Ablation,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            dt: 0.1,
+            horizon: 25,
+            predict: PredictConfig::default(),
+            sample: SampleConfig::default(),
+            mppi: MppiConfig::default(),
+            limits: Limits::default(),
+            ablation: Ablation::default(),
+        }
+    }
+}
+
+fn finite(field: &'static str, x: f32) -> Result<(), ConfigError> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError {
+            field,
+            problem: Problem::NotFinite,
+        })
+    }
+}
+
+fn non_negative(field: &'static str, x: f32) -> Result<(), ConfigError> {
+    finite(field, x)?;
+    if x >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError {
+            field,
+            problem: Problem::Negative,
+        })
+    }
+}
+
+fn positive(field: &'static str, x: f32) -> Result<(), ConfigError> {
+    finite(field, x)?;
+    if x > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError {
+            field,
+            problem: Problem::NotPositive,
+        })
+    }
+}
+
+fn count(field: &'static str, n: usize, max: usize) -> Result<(), ConfigError> {
+    if n == 0 {
+        Err(ConfigError {
+            field,
+            problem: Problem::NotPositive,
+        })
+    } else if n > max {
+        Err(ConfigError {
+            field,
+            problem: Problem::TooLarge,
+        })
+    } else {
+        Ok(())
+    }
+}
+
+fn ordered(field: &'static str, lo: f32, hi: f32) -> Result<(), ConfigError> {
+    if lo < hi {
+        Ok(())
+    } else {
+        Err(ConfigError {
+            field,
+            problem: Problem::NotBelowUpper,
+        })
+    }
+}
+
+impl PlannerConfig {
+    /// Checks every field; the first problem found is returned.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("dt", self.dt)?;
+        if self.dt > 1.0 {
+            return Err(ConfigError {
+                field: "dt",
+                problem: Problem::OutOfRange,
+            });
+        }
+        count("horizon", self.horizon, MAX_HORIZON)?;
+
+        let p = &self.predict;
+        count("predict.history", p.history, HISTORY)?;
+        if p.history < 2 {
+            return Err(ConfigError {
+                field: "predict.history",
+                problem: Problem::OutOfRange,
+            });
+        }
+        positive("predict.max_unseen_s", p.max_unseen_s)?;
+        non_negative("predict.still_speed", p.still_speed)?;
+
+        let s = &self.sample;
+        count("sample.candidates", s.candidates, NUM_CANDIDATES)?;
+        non_negative("sample.r_min", s.r_min)?;
+        positive("sample.r_max", s.r_max)?;
+        ordered("sample.r_min", s.r_min, s.r_max)?;
+        non_negative("sample.w_occ", s.w_occ)?;
+        non_negative("sample.w_prox", s.w_prox)?;
+        non_negative("sample.w_dist", s.w_dist)?;
+        non_negative("sample.w_trav", s.w_trav)?;
+        non_negative("sample.w_stick", s.w_stick)?;
+        positive("sample.d_max", s.d_max)?;
+        positive("sample.prox_eps", s.prox_eps)?;
+        ordered("sample.prox_eps", s.prox_eps, s.d_max)?;
+        positive("sample.big_m", s.big_m)?;
+        non_negative("sample.d_star", s.d_star)?;
+        positive("sample.v_assumed", s.v_assumed)?;
+        non_negative("sample.camera_height", s.camera_height)?;
+        positive("sample.person_radius", s.person_radius)?;
+        positive("sample.person_height", s.person_height)?;
+        if s.reselect_every == 0 {
+            return Err(ConfigError {
+                field: "sample.reselect_every",
+                problem: Problem::NotPositive,
+            });
+        }
+        positive("sample.reselect_distance", s.reselect_distance)?;
+        non_negative("sample.hold_speed", s.hold_speed)?;
+        non_negative("sample.hold_distance", s.hold_distance)?;
+
+        let m = &self.mppi;
+        count("mppi.samples", m.samples, MAX_SAMPLES)?;
+        positive("mppi.lambda", m.lambda)?;
+        positive("mppi.std_v", m.std_v)?;
+        positive("mppi.std_omega", m.std_omega)?;
+        non_negative("mppi.w_goal", m.w_goal)?;
+        non_negative("mppi.w_enc", m.w_enc)?;
+        non_negative("mppi.w_u", m.w_u)?;
+        non_negative("mppi.d_safe", m.d_safe)?;
+        non_negative("mppi.target_clearance", m.target_clearance)?;
+        non_negative("mppi.w_target", m.w_target)?;
+
+        let l = &self.limits;
+        finite("limits.v_min", l.v_min)?;
+        finite("limits.v_max", l.v_max)?;
+        finite("limits.omega_min", l.omega_min)?;
+        finite("limits.omega_max", l.omega_max)?;
+        ordered("limits.v_min", l.v_min, l.v_max)?;
+        ordered("limits.omega_min", l.omega_min, l.omega_max)?;
+        if l.v_min > 0.0 {
+            return Err(ConfigError {
+                field: "limits.v_min",
+                problem: Problem::OutOfRange,
+            });
+        }
+        if l.omega_min > 0.0 || l.omega_max < 0.0 {
+            return Err(ConfigError {
+                field: "limits.omega_min",
+                problem: Problem::OutOfRange,
+            });
+        }
+        // |ω|·dt must stay small for the rollout's series sin/cos (see math::small_sin_cos).
+        if l.omega_max.abs().max(l.omega_min.abs()) * self.dt > 0.2 {
+            return Err(ConfigError {
+                field: "limits.omega_max",
+                problem: Problem::OutOfRange,
+            });
+        }
+        if l.v_max.abs().max(l.v_min.abs()) > 10.0 {
+            return Err(ConfigError {
+                field: "limits.v_max",
+                problem: Problem::OutOfRange,
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_match_the_paper() {
+        let c = PlannerConfig::default();
+        c.validate().unwrap();
+        assert_eq!(c.sample.candidates, 50);
+        assert_eq!(
+            (
+                c.sample.w_occ,
+                c.sample.w_prox,
+                c.sample.w_dist,
+                c.sample.w_trav,
+                c.sample.w_stick
+            ),
+            (10.0, 1.0, 10.0, 1.0, 0.5)
+        );
+        assert_eq!(c.sample.d_max, 1.2);
+        assert_eq!(c.sample.big_m, 1000.0);
+        assert_eq!(c.sample.d_star, 1.5);
+        assert_eq!(c.mppi.d_safe, 1.2);
+        assert_eq!(c.dt, 0.1);
+    }
+
+    fn err(f: impl FnOnce(&mut PlannerConfig)) -> ConfigError {
+        let mut c = PlannerConfig::default();
+        f(&mut c);
+        c.validate().unwrap_err()
+    }
+
+    #[test]
+    fn each_bad_value_names_its_field() {
+        assert_eq!(err(|c| c.sample.w_occ = -1.0).field, "sample.w_occ");
+        assert_eq!(err(|c| c.sample.w_occ = -1.0).problem, Problem::Negative);
+        assert_eq!(err(|c| c.sample.r_min = 3.0).field, "sample.r_min");
+        assert_eq!(
+            err(|c| c.sample.r_min = 3.0).problem,
+            Problem::NotBelowUpper
+        );
+        assert_eq!(
+            err(|c| c.limits.v_max = f32::INFINITY).problem,
+            Problem::NotFinite
+        );
+        assert_eq!(err(|c| c.limits.v_max = f32::NAN).field, "limits.v_max");
+        assert_eq!(
+            err(|c| c.mppi.samples = MAX_SAMPLES + 1).problem,
+            Problem::TooLarge
+        );
+        assert_eq!(err(|c| c.mppi.samples = 0).problem, Problem::NotPositive);
+        assert_eq!(err(|c| c.horizon = MAX_HORIZON + 1).field, "horizon");
+        assert_eq!(err(|c| c.dt = 0.0).field, "dt");
+        assert_eq!(err(|c| c.mppi.lambda = 0.0).field, "mppi.lambda");
+        assert_eq!(err(|c| c.predict.history = 1).field, "predict.history");
+        assert_eq!(
+            err(|c| c.sample.reselect_every = 0).field,
+            "sample.reselect_every"
+        );
+        assert_eq!(err(|c| c.limits.omega_max = 5.0).field, "limits.omega_max");
+    }
+
+    #[cfg(feature = "std")]
+    #[test]
+    fn error_message_names_the_field() {
+        let e = err(|c| c.sample.w_dist = -2.0);
+        assert_eq!(
+            std::format!("{e}"),
+            "configuration field `sample.w_dist` must not be negative"
+        );
+    }
+}

@@ -1,0 +1,190 @@
+//! Prediction-aware MPPI (paper Sec. III-C; Williams et al. 2017).
+//!
+//! Data layout: every per-sample quantity is a `[f32; MAX_SAMPLES]` array (structure of
+//! arrays), and one pass per horizon step updates all samples' states and accumulates their
+//! costs ([`kernel`]), so that the compiler vectorises across samples.
+
+pub mod kernel;
+pub mod model;
+pub mod noise;
+
+use crate::capacity::{MAX_HORIZON, MAX_PEOPLE, MAX_SAMPLES};
+use crate::config::PlannerConfig;
+use crate::types::{Command, Pose2, Vec2};
+use noise::{SplitMix64, BANK_LEN};
+
+/// A circular region the rollouts are pushed out of, over the horizon: cost
+/// `weight·max(0, radius² − |p_k − centre_k|²)` at every step (paper Eq. 14 with its weight).
+#[derive(Debug, Clone, Copy)]
+pub struct KeepOut<'a> {
+    /// Predicted centre at steps 0..=N (index 0 = now).
+    pub path: &'a [Vec2; MAX_HORIZON + 1],
+    /// Radius, m.
+    pub radius: f32,
+    /// Weight.
+    pub weight: f32,
+}
+
+/// Work counters and costs of one MPPI solve.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MppiStats {
+    /// Samples rolled out.
+    pub samples: u32,
+    /// Horizon steps.
+    pub steps: u32,
+    /// Keep-out regions given.
+    pub keepouts: u32,
+    /// (keep-out, step) pairs evaluated after pruning the unreachable ones.
+    pub keepout_steps: u32,
+    /// Lowest sample cost.
+    pub min_cost: f32,
+    /// Cost of the optimal (updated nominal) rollout.
+    pub optimal_cost: f32,
+    /// Effective sample size 1/Σw² of the softmax weights.
+    pub effective_samples: f32,
+}
+
+/// MPPI state: the nominal control sequence (warm-started), the noise bank, and scratch
+/// arrays for the rollouts. About 130 KiB; see `memory-budget.md`.
+#[derive(Clone)]
+pub struct Mppi {
+    /// Nominal linear velocities U_v, one per step.
+    pub u_v: [f32; MAX_HORIZON],
+    /// Nominal angular velocities U_ω.
+    pub u_w: [f32; MAX_HORIZON],
+    bank: [f32; BANK_LEN],
+    rng: SplitMix64,
+    pub(crate) scratch: kernel::Scratch,
+    /// The optimal rollout of the last solve: poses at steps 0..=N.
+    pub optimal: [Pose2; MAX_HORIZON + 1],
+    /// Counters of the last solve.
+    pub stats: MppiStats,
+    warm: bool,
+}
+
+impl core::fmt::Debug for Mppi {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Mppi")
+            .field("u_v", &self.u_v)
+            .field("u_w", &self.u_w)
+            .field("stats", &self.stats)
+            .finish()
+    }
+}
+
+impl Mppi {
+    /// A controller whose noise comes from `seed`; U starts at zero.
+    pub fn new(seed: u64) -> Self {
+        let mut m = Self {
+            u_v: [0.0; MAX_HORIZON],
+            u_w: [0.0; MAX_HORIZON],
+            bank: [0.0; BANK_LEN],
+            rng: SplitMix64::new(seed),
+            scratch: kernel::Scratch::new(),
+            optimal: [Pose2::default(); MAX_HORIZON + 1],
+            stats: MppiStats::default(),
+            warm: false,
+        };
+        noise::fill_bank(&mut m.bank, &mut m.rng);
+        m
+    }
+
+    /// Zeroes the nominal sequence (the next solve starts cold).
+    pub fn reset(&mut self) {
+        self.u_v = [0.0; MAX_HORIZON];
+        self.u_w = [0.0; MAX_HORIZON];
+        self.warm = false;
+    }
+
+    /// Shifts the nominal sequence one step earlier (warm start), repeating the last value.
+    pub fn shift(&mut self, steps: usize) {
+        let n = steps.min(MAX_HORIZON);
+        if n == 0 {
+            return;
+        }
+        self.u_v.copy_within(1..n, 0);
+        self.u_w.copy_within(1..n, 0);
+    }
+
+    /// One MPPI iteration from `start` toward `goals[k − 1]` = g_k (k = 1..N), keeping clear of
+    /// `keepouts`: shift U (warm start), roll out K perturbed sequences, weight them by
+    /// softmax of −(S − min S)/λ, update U, and return the clamped U₀.
+    pub fn solve(
+        &mut self,
+        cfg: &PlannerConfig,
+        start: Pose2,
+        goals: &[Vec2; MAX_HORIZON],
+        keepouts: &[KeepOut<'_>],
+    ) -> Command {
+        let steps = cfg.horizon.min(MAX_HORIZON);
+        let k = cfg.mppi.samples.clamp(1, MAX_SAMPLES);
+        let l = &cfg.limits;
+        if self.warm {
+            self.shift(steps);
+        }
+        self.warm = true;
+        for t in 0..steps {
+            self.u_v[t] = self.u_v[t].clamp(l.v_min, l.v_max);
+            self.u_w[t] = self.u_w[t].clamp(l.omega_min, l.omega_max);
+        }
+        let keepouts = &keepouts[..keepouts.len().min(MAX_PEOPLE + 1)];
+
+        let mut offsets = [(0usize, 0usize); MAX_HORIZON];
+        for o in offsets.iter_mut().take(steps) {
+            let n = noise::BANK_LEN as u32 - MAX_SAMPLES as u32;
+            *o = (self.rng.below(n) as usize, self.rng.below(n) as usize);
+        }
+        let params = kernel::Params::from_config(cfg, k, steps);
+        let pruned = self.scratch.rollout(
+            &params, start, goals, keepouts, &self.u_v, &self.u_w, &self.bank, &offsets,
+        );
+        let (min_cost, ess) = self.scratch.softmax(k, params.lambda);
+        self.scratch
+            .update(&params, &mut self.u_v, &mut self.u_w, &self.bank, &offsets);
+        for t in 0..steps {
+            self.u_v[t] = crate::math::clamp_finite(self.u_v[t], l.v_min, l.v_max);
+            self.u_w[t] = crate::math::clamp_finite(self.u_w[t], l.omega_min, l.omega_max);
+        }
+        let optimal_cost = self.rollout_optimal(&params, start, goals, keepouts);
+        self.stats = MppiStats {
+            samples: k as u32,
+            steps: steps as u32,
+            keepouts: keepouts.len() as u32,
+            keepout_steps: pruned,
+            min_cost,
+            optimal_cost,
+            effective_samples: ess,
+        };
+        Command::new(self.u_v[0], self.u_w[0])
+    }
+
+    /// Rolls the nominal sequence out exactly (libm sin/cos) into [`Self::optimal`] and
+    /// returns its cost (without the control-cost term).
+    fn rollout_optimal(
+        &mut self,
+        p: &kernel::Params,
+        start: Pose2,
+        goals: &[Vec2; MAX_HORIZON],
+        keepouts: &[KeepOut<'_>],
+    ) -> f32 {
+        let mut pose = start;
+        self.optimal[0] = pose;
+        let mut cost = 0.0;
+        for t in 0..p.steps {
+            let (v, w) = (self.u_v[t], self.u_w[t]);
+            pose.x += v * libm::cosf(pose.theta) * p.dt;
+            pose.y += v * libm::sinf(pose.theta) * p.dt;
+            pose.theta = crate::math::wrap_angle(pose.theta + w * p.dt);
+            self.optimal[t + 1] = pose;
+            let g = goals[t];
+            cost += p.w_goal * model::goal_cost(pose.x - g.x, pose.y - g.y)
+                + p.w_u * model::effort(v, w);
+            for ko in keepouts {
+                let c = ko.path[t + 1];
+                let d2 = model::goal_cost(pose.x - c.x, pose.y - c.y);
+                cost += ko.weight * model::encroachment(d2, ko.radius * ko.radius);
+            }
+        }
+        cost
+    }
+}

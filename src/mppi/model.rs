@@ -1,0 +1,79 @@
+//! The differential-drive model and the stage-cost terms of prediction-aware MPPI.
+//!
+//! Each function is one paper equation (numbers as in the paper's PDF); the fused rollout
+//! kernel in [`super::kernel`] calls exactly these, inlined, so there is one definition.
+
+use crate::math::small_sin_cos;
+
+/// One forward-Euler step of the differential-drive model (paper Eq. 11):
+/// x += v·cos θ·dt, y += v·sin θ·dt, θ += ω·dt. The heading is carried as (cos θ, sin θ)
+/// and rotated by ω·dt with a series sin/cos, so that the step vectorises across samples.
+/// Returns the new (x, y, cos θ, sin θ).
+#[inline(always)]
+pub fn unicycle_step(
+    x: f32,
+    y: f32,
+    c: f32,
+    s: f32,
+    v: f32,
+    omega: f32,
+    dt: f32,
+) -> (f32, f32, f32, f32) {
+    let nx = x + v * c * dt;
+    let ny = y + v * s * dt;
+    let (sa, ca) = small_sin_cos(omega * dt);
+    (nx, ny, c * ca - s * sa, s * ca + c * sa)
+}
+
+/// Goal-tracking cost (paper Eq. 13): |p_k − g_k|², given the offset (dx, dy) = p_k − g_k.
+#[inline(always)]
+pub fn goal_cost(dx: f32, dy: f32) -> f32 {
+    dx * dx + dy * dy
+}
+
+/// One pedestrian's encroachment term (paper Eq. 14): max(0, d_safe² − |p_k − p_j,k|²),
+/// given the squared distance `d2` and `d_safe2` = d_safe².
+#[inline(always)]
+pub fn encroachment(d2: f32, d_safe2: f32) -> f32 {
+    (d_safe2 - d2).max(0.0)
+}
+
+/// Control-effort cost (paper Eq. 15): |u_k|₂ = √(v² + ω²) (a norm, not squared).
+#[inline(always)]
+pub fn effort(v: f32, omega: f32) -> f32 {
+    libm::sqrtf(v * v + omega * omega)
+}
+
+/// The MPPI importance-sampling control cost of one step (Williams et al. 2017):
+/// λ·Uᵀ Σ⁻¹ ε with Σ = diag(σ_v², σ_ω²), given `inv_var` = (1/σ_v², 1/σ_ω²).
+#[inline(always)]
+pub fn control_cost(lambda: f32, u: (f32, f32), eps: (f32, f32), inv_var: (f32, f32)) -> f32 {
+    lambda * (u.0 * eps.0 * inv_var.0 + u.1 * eps.1 * inv_var.1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eq11_step_hand_values() {
+        // Facing +y (c = 0, s = 1), 1 m/s for 0.1 s: y += 0.1; turning π/2 rad/s.
+        let (x, y, c, s) =
+            unicycle_step(1.0, 2.0, 0.0, 1.0, 1.0, core::f32::consts::FRAC_PI_2, 0.1);
+        assert!((x - 1.0).abs() < 1e-6 && (y - 2.1).abs() < 1e-6);
+        let th = libm::atan2f(s, c);
+        assert!((th - (core::f32::consts::FRAC_PI_2 + 0.157_079_64)).abs() < 1e-5);
+        assert!((c * c + s * s - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn eq13_to_15_hand_values() {
+        assert_eq!(goal_cost(3.0, 4.0), 25.0);
+        assert_eq!(encroachment(2.0, 1.44), 0.0);
+        assert!((encroachment(0.44, 1.44) - 1.0).abs() < 1e-6);
+        assert!((effort(3.0, 4.0) - 5.0).abs() < 1e-6);
+        assert!(
+            (control_cost(1.0, (1.0, 2.0), (0.5, 0.25), (0.5, 2.0)) - (0.25 + 1.0)).abs() < 1e-6
+        );
+    }
+}

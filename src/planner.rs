@@ -1,0 +1,316 @@
+//! One planning cycle: observation and time in, command, status and diagnostics out.
+//!
+//! Predict → sample → MPPI, with the ablation switches of the paper's Table II as
+//! configuration. The planner owns all of its storage (no heap) and reads no clock.
+
+use crate::capacity::{MAX_HORIZON, MAX_PEOPLE};
+use crate::config::{ConfigError, PlannerConfig};
+use crate::mppi::{KeepOut, Mppi, MppiStats};
+use crate::predict::{ConstantVelocity, Predictions, TrackTable, UpdateReport};
+use crate::sample::{goal_trajectory, Choice, Sampler};
+use crate::types::{Command, Instant, Observation, Vec2};
+
+/// What the planner is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Status {
+    /// A following point was chosen (or kept) and MPPI tracks it.
+    Following,
+    /// No target id, or the target is not (or no longer) tracked: command zero.
+    TargetLost,
+    /// No candidate was feasible: the last point is kept if there is one, otherwise the
+    /// robot holds its position; MPPI still keeps clear of everyone.
+    NoFeasibleCandidate,
+    /// The target stands still and the robot is close enough: command zero.
+    Holding,
+    /// The robot pose was not finite: command zero, nothing else done.
+    InvalidInput,
+}
+
+/// The result of one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Output {
+    /// Velocity command, finite and within the configured limits.
+    pub command: Command,
+    /// What happened.
+    pub status: Status,
+}
+
+/// Everything the last cycle computed, for telemetry and tests.
+#[derive(Debug, Clone)]
+pub struct Diagnostics {
+    /// Time of the cycle.
+    pub time: Instant,
+    /// Its status.
+    pub status: Status,
+    /// How the following point was chosen (None when no sampling ran).
+    pub choice: Option<Choice>,
+    /// The following point c*.
+    pub point: Option<Vec2>,
+    /// Unweighted cost terms of the chosen candidate (occ, prox, dist, trav, stick).
+    pub terms: [f32; 5],
+    /// Its weighted total.
+    pub total: f32,
+    /// Target heading φ.
+    pub heading: f32,
+    /// Target speed, m/s.
+    pub target_speed: f32,
+    /// The target was not in this observation and is extrapolated.
+    pub target_extrapolated: bool,
+    /// Goal trajectory g_1..g_N (`steps` valid).
+    pub goals: [Vec2; MAX_HORIZON],
+    /// Horizon steps.
+    pub steps: usize,
+    /// What the track table did with this observation.
+    pub tracks: UpdateReport,
+    /// People predicted (target included).
+    pub people: usize,
+    /// MPPI counters (zero when MPPI did not run).
+    pub mppi: MppiStats,
+    /// Candidates evaluated.
+    pub candidates_evaluated: u32,
+    /// Times the clock went backwards (the track table was reset each time).
+    pub time_reversals: u32,
+}
+
+impl Diagnostics {
+    const fn new() -> Self {
+        Self {
+            time: Instant::from_micros(0),
+            status: Status::TargetLost,
+            choice: None,
+            point: None,
+            terms: [0.0; 5],
+            total: 0.0,
+            heading: 0.0,
+            target_speed: 0.0,
+            target_extrapolated: false,
+            goals: [Vec2::new(0.0, 0.0); MAX_HORIZON],
+            steps: 0,
+            tracks: UpdateReport {
+                accepted: 0,
+                dropped_capacity: 0,
+                dropped_duplicate: 0,
+                dropped_invalid: 0,
+                dropped_stale: 0,
+                expired: 0,
+            },
+            people: 0,
+            mppi: MppiStats {
+                samples: 0,
+                steps: 0,
+                keepouts: 0,
+                keepout_steps: 0,
+                min_cost: 0.0,
+                optimal_cost: 0.0,
+                effective_samples: 0.0,
+            },
+            candidates_evaluated: 0,
+            time_reversals: 0,
+        }
+    }
+}
+
+/// The Adap-RPF planner. Construct once at start-up (about 150 KiB); call
+/// [`Planner::update`] once per control period.
+#[derive(Debug, Clone)]
+pub struct Planner {
+    cfg: PlannerConfig,
+    tracks: TrackTable,
+    preds: Predictions,
+    frozen: Predictions,
+    sampler: Sampler,
+    mppi: Mppi,
+    diag: Diagnostics,
+    last_time: Option<Instant>,
+    last_target: Option<u32>,
+    time_reversals: u32,
+}
+
+impl Planner {
+    /// A planner with a validated configuration.
+    pub fn new(cfg: PlannerConfig) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        let mut tracks = TrackTable::new();
+        tracks.set_max_unseen(cfg.predict.max_unseen_s);
+        Ok(Self {
+            cfg,
+            tracks,
+            preds: Predictions::new(),
+            frozen: Predictions::new(),
+            sampler: Sampler::new(),
+            mppi: Mppi::new(cfg.mppi.seed),
+            diag: Diagnostics::new(),
+            last_time: None,
+            last_target: None,
+            time_reversals: 0,
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &PlannerConfig {
+        &self.cfg
+    }
+
+    /// What the last cycle computed.
+    pub fn diagnostics(&self) -> &Diagnostics {
+        &self.diag
+    }
+
+    /// This cycle's predictions (the full CVM ones, whatever the ablation).
+    pub fn predictions(&self) -> &Predictions {
+        &self.preds
+    }
+
+    /// This cycle's evaluated candidates.
+    pub fn sampler(&self) -> &Sampler {
+        &self.sampler
+    }
+
+    /// The MPPI state (nominal sequence, optimal rollout).
+    pub fn mppi(&self) -> &Mppi {
+        &self.mppi
+    }
+
+    /// The track table.
+    pub fn tracks(&self) -> &TrackTable {
+        &self.tracks
+    }
+
+    /// Forgets every track, the following point and the MPPI warm start.
+    pub fn reset(&mut self) {
+        self.tracks.clear();
+        self.sampler.reset();
+        self.mppi.reset();
+        self.last_time = None;
+    }
+
+    fn finish(&mut self, command: Command, status: Status) -> Output {
+        let l = &self.cfg.limits;
+        let command = Command::new(
+            crate::math::clamp_finite(command.v, l.v_min, l.v_max),
+            crate::math::clamp_finite(command.omega, l.omega_min, l.omega_max),
+        );
+        self.diag.status = status;
+        Output { command, status }
+    }
+
+    /// Runs one planning cycle on `obs`. Bounded work whatever the input; never panics.
+    pub fn update(&mut self, obs: &Observation<'_>) -> Output {
+        self.diag.time = obs.time;
+        self.diag.choice = None;
+        self.diag.point = None;
+        self.diag.mppi = MppiStats::default();
+        self.diag.candidates_evaluated = 0;
+        self.diag.steps = 0;
+        if !obs.robot.is_finite() {
+            self.mppi.reset();
+            return self.finish(Command::ZERO, Status::InvalidInput);
+        }
+        if self.last_time.is_some_and(|t| obs.time < t) {
+            // The clock went backwards: histories would mix two time bases.
+            self.time_reversals = self.time_reversals.saturating_add(1);
+            self.reset();
+        }
+        self.diag.time_reversals = self.time_reversals;
+        self.last_time = Some(obs.time);
+        if obs.target_id != self.last_target {
+            self.sampler.reset();
+            self.last_target = obs.target_id;
+        }
+
+        let robot = obs.robot.position();
+        let cfg = self.cfg;
+        let steps = cfg.horizon;
+        self.diag.tracks = self
+            .tracks
+            .update(obs.time, obs.people, robot, obs.target_id);
+        let cvm = ConstantVelocity::new(cfg.predict.velocity, cfg.predict.history);
+        self.preds
+            .compute(&self.tracks, &cvm, obs.time, cfg.dt, steps, obs.target_id);
+        self.diag.people = self.preds.len;
+        let Some(target) = self.preds.target else {
+            self.sampler.reset();
+            self.mppi.reset();
+            return self.finish(Command::ZERO, Status::TargetLost);
+        };
+        self.diag.target_extrapolated = !self.preds.seen[target];
+        let ab = cfg.ablation;
+        if !(ab.predict_in_sampling && ab.predict_in_mppi) {
+            self.frozen.clone_from(&self.preds);
+            self.frozen.freeze();
+        }
+
+        // Sample (Sec. III-B).
+        let sample_preds = if ab.predict_in_sampling {
+            &self.preds
+        } else {
+            &self.frozen
+        };
+        let res = self
+            .sampler
+            .step(&cfg, sample_preds, target, robot, obs.map);
+        self.diag.candidates_evaluated = self.sampler.len as u32;
+        self.diag.choice = Some(res.choice);
+        self.diag.point = res.point;
+        self.diag.heading = res.heading;
+        self.diag.target_speed = res.target_speed;
+        let chosen = match res.choice {
+            Choice::Selected(i) => Some(self.sampler.candidates[i]),
+            Choice::Kept | Choice::Fixed => Some(self.sampler.candidates[0]),
+            Choice::NoFeasible => None,
+        };
+        self.diag.terms = chosen.map_or([0.0; 5], |c| c.terms);
+        self.diag.total = chosen.map_or(f32::INFINITY, |c| c.total);
+
+        let p_target = self.preds.path[target][0];
+        if res.target_speed < cfg.sample.hold_speed
+            && (p_target - robot).norm() < cfg.sample.hold_distance
+        {
+            self.mppi.reset();
+            return self.finish(Command::ZERO, Status::Holding);
+        }
+
+        // Goal trajectory (Sec. III-B.3).
+        let mppi_preds = if ab.predict_in_mppi {
+            &self.preds
+        } else {
+            &self.frozen
+        };
+        let status = match res.point {
+            Some(point) => {
+                goal_trajectory(&mppi_preds.path[target], point, steps, &mut self.diag.goals);
+                if res.choice == Choice::NoFeasible {
+                    Status::NoFeasibleCandidate
+                } else {
+                    Status::Following
+                }
+            }
+            None => {
+                self.diag.goals[..steps].fill(robot);
+                Status::NoFeasibleCandidate
+            }
+        };
+        self.diag.steps = steps;
+
+        // Prediction-aware MPPI (Sec. III-C).
+        let mut keepouts: heapless::Vec<KeepOut<'_>, { MAX_PEOPLE + 1 }> = heapless::Vec::new();
+        for j in mppi_preds.pedestrians() {
+            let _ = keepouts.push(KeepOut {
+                path: &mppi_preds.path[j],
+                radius: cfg.mppi.d_safe,
+                weight: cfg.mppi.w_enc,
+            });
+        }
+        let _ = keepouts.push(KeepOut {
+            path: &mppi_preds.path[target],
+            radius: cfg.mppi.target_clearance,
+            weight: cfg.mppi.w_target,
+        });
+        let cmd = self
+            .mppi
+            .solve(&cfg, obs.robot, &self.diag.goals, &keepouts);
+        drop(keepouts);
+        self.diag.mppi = self.mppi.stats;
+        self.finish(cmd, status)
+    }
+}

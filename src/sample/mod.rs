@@ -1,0 +1,324 @@
+//! Adaptive trajectory sampling (paper Sec. III-B): Sobol candidates in the rear
+//! semi-annulus, the five-term cost, selection, and the person-following goal trajectory.
+
+pub mod cost;
+pub mod sobol;
+
+use crate::capacity::{MAX_HORIZON, NUM_CANDIDATES};
+use crate::config::{OcclusionStep, PlannerConfig};
+use crate::predict::Predictions;
+use crate::types::{LocalMap, Vec2};
+use core::f32::consts::PI;
+use sobol::SOBOL_POINTS;
+
+/// Index of each term in [`Candidate::terms`].
+pub mod term {
+    /// Occlusion (Eq. 5).
+    pub const OCC: usize = 0;
+    /// Proximity (Eq. 6).
+    pub const PROX: usize = 1;
+    /// Distance (Eq. 8).
+    pub const DIST: usize = 2;
+    /// Travel (Eq. 9).
+    pub const TRAV: usize = 3;
+    /// Stickiness (Eq. 10).
+    pub const STICK: usize = 4;
+}
+
+/// One evaluated candidate following point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    /// Position, world frame.
+    pub pos: Vec2,
+    /// Its polar angle around the target (third component of Eq. 3).
+    pub theta: f32,
+    /// Unweighted cost terms, see [`term`].
+    pub terms: [f32; 5],
+    /// Weighted total (Eq. 4); `f32::INFINITY` when occupied in the local map.
+    pub total: f32,
+    /// Not in an occupied cell and total below M.
+    pub feasible: bool,
+}
+
+impl Candidate {
+    const EMPTY: Candidate = Candidate {
+        pos: Vec2::new(0.0, 0.0),
+        theta: 0.0,
+        terms: [0.0; 5],
+        total: f32::INFINITY,
+        feasible: false,
+    };
+}
+
+/// How this cycle's following point was obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Choice {
+    /// The best of this cycle's candidates.
+    Selected(usize),
+    /// The previous point, kept (re-selection only every few cycles).
+    Kept,
+    /// The fixed relative point (ablation without adaptive sampling).
+    Fixed,
+    /// No candidate was feasible; the previous point is reused if there is one.
+    NoFeasible,
+}
+
+/// Sampler state carried between cycles, and this cycle's evaluated candidates.
+#[derive(Debug, Clone)]
+pub struct Sampler {
+    /// This cycle's candidates (`len` of them are valid).
+    pub candidates: [Candidate; NUM_CANDIDATES],
+    /// Candidates evaluated this cycle.
+    pub len: usize,
+    /// Previous following point as an offset from the target: (d, θ_rel).
+    prev_rel: Option<(f32, f32)>,
+    /// Previous following point, world frame (for stickiness).
+    prev_point: Option<Vec2>,
+    heading: Option<f32>,
+    cycles_since_select: u32,
+}
+
+/// The outcome of one sampling step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleResult {
+    /// How the point was obtained.
+    pub choice: Choice,
+    /// The following point c*, if any.
+    pub point: Option<Vec2>,
+    /// Target heading φ used.
+    pub heading: f32,
+    /// Target speed, m/s.
+    pub target_speed: f32,
+}
+
+impl Default for Sampler {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Sampler {
+    /// A sampler with no history.
+    pub const fn new() -> Self {
+        Self {
+            candidates: [Candidate::EMPTY; NUM_CANDIDATES],
+            len: 0,
+            prev_rel: None,
+            prev_point: None,
+            heading: None,
+            cycles_since_select: 0,
+        }
+    }
+
+    /// Forgets the previous point and heading (for example when the target changes).
+    pub fn reset(&mut self) {
+        self.prev_rel = None;
+        self.prev_point = None;
+        self.heading = None;
+        self.cycles_since_select = 0;
+        self.len = 0;
+    }
+
+    /// The target's heading φ (Eq. 1 on the current and the predicted next position, i.e.
+    /// the direction of the CVM velocity); kept from the last cycle when the target stands
+    /// still, and toward the target from the robot before any motion was seen.
+    fn update_heading(
+        &mut self,
+        cfg: &PlannerConfig,
+        vel: Vec2,
+        p_target: Vec2,
+        robot: Vec2,
+    ) -> f32 {
+        if vel.norm() >= cfg.predict.still_speed.max(1e-3) {
+            let phi = cost::heading(Vec2::zeros(), vel);
+            self.heading = Some(phi);
+            phi
+        } else if let Some(phi) = self.heading {
+            phi
+        } else {
+            let d = p_target - robot;
+            if d.norm() > 1e-3 {
+                cost::heading(robot, p_target)
+            } else {
+                0.0
+            }
+        }
+    }
+
+    /// Scores a point `c` against the scene (Eq. 4–10). `sample_preds` are the predictions
+    /// the sampling stage may use (frozen in the no-prediction ablations).
+    fn evaluate(
+        &self,
+        cfg: &PlannerConfig,
+        c: Vec2,
+        theta: f32,
+        preds: &Predictions,
+        target: usize,
+        robot: Vec2,
+        map: Option<&LocalMap>,
+    ) -> Candidate {
+        let s = &cfg.sample;
+        if map.is_some_and(|m| m.is_occupied(c)) {
+            return Candidate {
+                pos: c,
+                theta,
+                terms: [0.0; 5],
+                total: f32::INFINITY,
+                feasible: false,
+            };
+        }
+        let n = preds.steps.max(1);
+        let k_arr = cost::arrival_step(c, robot, s.v_assumed, cfg.dt, n) + 1;
+        let k_occ = match s.occlusion_step {
+            OcclusionStep::Horizon => n,
+            OcclusionStep::Arrival => k_arr,
+        };
+        let p_target_now = preds.path[target][0];
+        let p_target_occ = preds.path[target][k_occ];
+
+        let tbox = cost::project_cylinder(
+            c,
+            s.camera_height,
+            p_target_occ,
+            s.person_radius,
+            s.person_height,
+        );
+        let target_range = (p_target_occ - c).norm();
+        let mut iou_sum = 0.0;
+        let mut peds = 0u32;
+        let mut d_min = f32::INFINITY;
+        for j in preds.pedestrians() {
+            peds += 1;
+            let q = preds.path[j][k_occ];
+            if !(s.skip_behind_target && (q - c).norm() > target_range) {
+                let pbox =
+                    cost::project_cylinder(c, s.camera_height, q, s.person_radius, s.person_height);
+                iou_sum += cost::iou(&tbox, &pbox);
+            }
+            d_min = d_min.min((preds.path[j][k_arr] - c).norm());
+        }
+        let occ = if peds > 0 { iou_sum / peds as f32 } else { 0.0 };
+        let terms = [
+            occ,
+            cost::proximity(d_min, s.d_max, s.prox_eps, s.big_m),
+            cost::distance(c, p_target_now, s.d_star),
+            cost::travel(c, robot),
+            cost::stickiness(c, self.prev_point),
+        ];
+        let w = [s.w_occ, s.w_prox, s.w_dist, s.w_trav, s.w_stick];
+        let total = cost::total_cost(&terms, &w);
+        Candidate {
+            pos: c,
+            theta,
+            terms,
+            total,
+            feasible: total.is_finite() && total < s.big_m,
+        }
+    }
+
+    /// Chooses this cycle's following point. `preds` must contain the target.
+    pub fn step(
+        &mut self,
+        cfg: &PlannerConfig,
+        preds: &Predictions,
+        target: usize,
+        robot: Vec2,
+        map: Option<&LocalMap>,
+    ) -> SampleResult {
+        let vel = preds.velocity[target];
+        let p_t = preds.path[target][0];
+        let phi = self.update_heading(cfg, vel, p_t, robot);
+        let mut result = SampleResult {
+            choice: Choice::NoFeasible,
+            point: None,
+            heading: phi,
+            target_speed: vel.norm(),
+        };
+        self.len = 0;
+
+        if !cfg.ablation.adaptive_sampling {
+            let th = phi + PI;
+            let c = cost::candidate(p_t, cfg.sample.d_star, th);
+            self.candidates[0] = self.evaluate(cfg, c, th, preds, target, robot, map);
+            self.len = 1;
+            result.choice = Choice::Fixed;
+            result.point = Some(c);
+            self.remember(c, p_t, phi);
+            return result;
+        }
+
+        // Keep the previous point (as an offset from the target) between re-selections,
+        // while it is still feasible and the robot is near it.
+        if let Some((d, rel)) = self.prev_rel {
+            let th = phi + rel;
+            let c = cost::candidate(p_t, d, th);
+            if self.cycles_since_select < cfg.sample.reselect_every
+                && (c - robot).norm() <= cfg.sample.reselect_distance
+            {
+                let kept = self.evaluate(cfg, c, th, preds, target, robot, map);
+                if kept.feasible {
+                    self.cycles_since_select += 1;
+                    self.candidates[0] = kept;
+                    self.len = 1;
+                    result.choice = Choice::Kept;
+                    result.point = Some(c);
+                    self.prev_point = Some(c);
+                    return result;
+                }
+            }
+        }
+
+        let s = &cfg.sample;
+        let mut best: Option<usize> = None;
+        for (i, &u) in SOBOL_POINTS.iter().take(s.candidates).enumerate() {
+            let (r, th) = cost::polar(u, phi, s.r_min, s.r_max);
+            let c = cost::candidate(p_t, r, th);
+            let cand = self.evaluate(cfg, c, th, preds, target, robot, map);
+            self.candidates[i] = cand;
+            if cand.feasible && best.is_none_or(|b| cand.total < self.candidates[b].total) {
+                best = Some(i);
+            }
+        }
+        self.len = s.candidates;
+        match best {
+            Some(b) => {
+                let c = self.candidates[b].pos;
+                result.choice = Choice::Selected(b);
+                result.point = Some(c);
+                self.remember(c, p_t, phi);
+            }
+            None => {
+                // Nothing feasible: keep the last offset if there is one (the planner reports it).
+                result.choice = Choice::NoFeasible;
+                result.point = self
+                    .prev_rel
+                    .map(|(d, rel)| cost::candidate(p_t, d, phi + rel));
+                self.cycles_since_select = cfg.sample.reselect_every; // re-select next cycle
+            }
+        }
+        result
+    }
+
+    fn remember(&mut self, c: Vec2, p_t: Vec2, phi: f32) {
+        let off = c - p_t;
+        self.prev_rel = Some((off.norm(), libm::atan2f(off.y, off.x) - phi));
+        self.prev_point = Some(c);
+        self.cycles_since_select = 1;
+    }
+}
+
+/// The person-following goal trajectory (paper Sec. III-B.3): with d = |c* − p_t| and
+/// θ_rel = ∠(c* − p_t) − φ, g_k = p̂_target(t + k·dt) + d·(cos(φ_k + θ_rel), sin(φ_k + θ_rel))
+/// for k = 1..N. Under CVM φ_k = φ, so this is the target's predicted path shifted by
+/// c* − p_t. `target_path[k]` is p̂_target(t + k·dt); `out[k − 1]` receives g_k.
+pub fn goal_trajectory(
+    target_path: &[Vec2; MAX_HORIZON + 1],
+    point: Vec2,
+    steps: usize,
+    out: &mut [Vec2; MAX_HORIZON],
+) {
+    let off = point - target_path[0];
+    for k in 1..=steps.min(MAX_HORIZON) {
+        out[k - 1] = target_path[k] + off;
+    }
+}

@@ -1,0 +1,185 @@
+//! Plain data types shared by the pipeline: time, poses, observations, commands.
+
+use crate::capacity::{MAP_BYTES, MAP_SIDE};
+use serde::{Deserialize, Serialize};
+
+/// A 2-D vector in the world (tracking) frame, metres.
+pub type Vec2 = nalgebra::Vector2<f32>;
+
+/// A point in time, microseconds on some monotonic clock chosen by the caller.
+///
+/// The planner never reads a clock: every call receives the time (as smoltcp's `poll`).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
+pub struct Instant {
+    /// Microseconds since an arbitrary epoch.
+    pub micros: i64,
+}
+
+impl Instant {
+    /// The instant `micros` microseconds after the epoch.
+    pub const fn from_micros(micros: i64) -> Self {
+        Self { micros }
+    }
+
+    /// The instant `millis` milliseconds after the epoch.
+    pub const fn from_millis(millis: i64) -> Self {
+        Self {
+            micros: millis.saturating_mul(1000),
+        }
+    }
+
+    /// Seconds from `earlier` to `self` (negative when `earlier` is later).
+    pub fn secs_since(self, earlier: Instant) -> f32 {
+        (self.micros.saturating_sub(earlier.micros)) as f32 * 1e-6
+    }
+
+    /// This instant shifted by `micros` microseconds (saturating).
+    pub const fn add_micros(self, micros: i64) -> Self {
+        Self {
+            micros: self.micros.saturating_add(micros),
+        }
+    }
+}
+
+/// A planar pose: position in metres, heading in radians (CCW from +x).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Pose2 {
+    /// x, metres.
+    pub x: f32,
+    /// y, metres.
+    pub y: f32,
+    /// Heading, radians.
+    pub theta: f32,
+}
+
+impl Pose2 {
+    /// A pose from its three components.
+    pub const fn new(x: f32, y: f32, theta: f32) -> Self {
+        Self { x, y, theta }
+    }
+
+    /// The position part.
+    pub fn position(&self) -> Vec2 {
+        Vec2::new(self.x, self.y)
+    }
+
+    /// True when all three components are finite.
+    pub fn is_finite(&self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.theta.is_finite()
+    }
+}
+
+/// One tracked person in one observation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PersonObs {
+    /// Track id from the perception stack (stable while the person is tracked).
+    pub id: u32,
+    /// Position in the world frame, metres.
+    pub x: f32,
+    /// Position in the world frame, metres.
+    pub y: f32,
+}
+
+impl PersonObs {
+    /// A person observation.
+    pub const fn new(id: u32, x: f32, y: f32) -> Self {
+        Self { id, x, y }
+    }
+
+    /// The position.
+    pub fn position(&self) -> Vec2 {
+        Vec2::new(self.x, self.y)
+    }
+}
+
+/// Everything the planner sees in one cycle. Borrowed: the caller owns the storage.
+#[derive(Debug, Clone, Copy)]
+pub struct Observation<'a> {
+    /// When the observation was made.
+    pub time: Instant,
+    /// Robot pose in the world frame.
+    pub robot: Pose2,
+    /// Id of the person to follow, if the perception stack knows one.
+    pub target_id: Option<u32>,
+    /// Every tracked person seen now, the target included. More than
+    /// [`crate::capacity::MAX_PEOPLE`] is allowed: the nearest are kept, the rest counted.
+    pub people: &'a [PersonObs],
+    /// Optional local occupancy grid of static obstacles.
+    pub map: Option<&'a LocalMap>,
+}
+
+/// A velocity command for a differential-drive base.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Command {
+    /// Linear velocity, m/s (forward positive).
+    pub v: f32,
+    /// Angular velocity, rad/s (CCW positive).
+    pub omega: f32,
+}
+
+impl Command {
+    /// Standstill.
+    pub const ZERO: Command = Command { v: 0.0, omega: 0.0 };
+
+    /// A command from its two components.
+    pub const fn new(v: f32, omega: f32) -> Self {
+        Self { v, omega }
+    }
+}
+
+/// A fixed-size occupancy grid of static obstacles, [`MAP_SIDE`]² cells, one bit a cell.
+///
+/// Cell `(col, row)` covers `[origin_x + col·res, origin_x + (col+1)·res) ×
+/// [origin_y + row·res, ...)`; bit `row·MAP_SIDE + col` (LSB first in each byte) is 1 when
+/// the cell is occupied. Points outside the grid count as free.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LocalMap {
+    /// World x of the grid's lower-left corner, metres.
+    pub origin_x: f32,
+    /// World y of the grid's lower-left corner, metres.
+    pub origin_y: f32,
+    /// Cell side, metres (> 0).
+    pub resolution: f32,
+    /// Occupancy bits.
+    pub bits: [u8; MAP_BYTES],
+}
+
+impl LocalMap {
+    /// An empty map (every cell free).
+    pub const fn empty(origin_x: f32, origin_y: f32, resolution: f32) -> Self {
+        Self {
+            origin_x,
+            origin_y,
+            resolution,
+            bits: [0; MAP_BYTES],
+        }
+    }
+
+    /// Marks cell `(col, row)` occupied or free; out-of-range cells are ignored.
+    pub fn set(&mut self, col: usize, row: usize, occupied: bool) {
+        if col < MAP_SIDE && row < MAP_SIDE {
+            let i = row * MAP_SIDE + col;
+            if occupied {
+                self.bits[i / 8] |= 1 << (i % 8);
+            } else {
+                self.bits[i / 8] &= !(1 << (i % 8));
+            }
+        }
+    }
+
+    /// True when the world point `p` falls in an occupied cell.
+    pub fn is_occupied(&self, p: Vec2) -> bool {
+        if !(self.resolution > 0.0) || !self.resolution.is_finite() {
+            return false;
+        }
+        let cx = (p.x - self.origin_x) / self.resolution;
+        let cy = (p.y - self.origin_y) / self.resolution;
+        if !(cx >= 0.0 && cy >= 0.0 && cx < MAP_SIDE as f32 && cy < MAP_SIDE as f32) {
+            return false;
+        }
+        let i = (cy as usize) * MAP_SIDE + cx as usize;
+        self.bits[i / 8] & (1 << (i % 8)) != 0
+    }
+}
