@@ -27,12 +27,17 @@
 
 pub mod capacity;
 pub mod config;
+pub mod drive;
+#[cfg(feature = "std")]
+pub mod io;
 pub mod math;
 pub mod mppi;
 pub mod planner;
 pub mod predict;
 pub mod sample;
 pub mod types;
+pub mod watchdog;
+pub mod wire;
 
 pub use config::{ConfigError, PlannerConfig};
 pub use planner::{Diagnostics, Output, Planner, Status};
