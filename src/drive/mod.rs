@@ -1,2 +1,17 @@
-//! The Scout Mini CAN protocol: pure frame encode/decode and the control-mode state
-//! machine. (Filled in by the firmware work, issue 3.)
+//! The Scout Mini CAN protocol (v2): pure frame encode/decode, the control-mode state
+//! machine and wheel-odometry dead-reckoning.
+//!
+//! Frames are plain values ([`CanFrame`]: 11-bit id + up to 8 bytes), independent of any
+//! CAN library, so this module stays `no_std`; `io` converts them to and from SocketCAN.
+//!
+//! - [`frame`]: every v2 frame of `shared/spec/scout-mini-can.md`, plus v1 detection;
+//! - [`control`]: the [`Driver`]: control mode, enabling, faults, clamped motion commands;
+//! - [`odometry`]: wheel odometry and the pose between track frames.
+
+pub mod control;
+pub mod frame;
+pub mod odometry;
+
+pub use control::{ControlState, DriveConfig, Driver, DriverCounters, FrameQueue};
+pub use frame::{CanFrame, Feedback, FrameError};
+pub use odometry::{DeadReckoning, Odometer};
