@@ -1,2 +1,15 @@
-//! The edges (std only): UDP socket, SocketCAN, monotonic clock and deadlines, real-time
-//! set-up. (Filled in by the firmware work, issue 3.)
+//! The edges (std only): the loop over transports, the pure scheduler, UDP, SocketCAN, the
+//! monotonic clock with absolute deadlines, real-time set-up, the systemd watchdog, the
+//! configuration file and the logger.
+//!
+//! [`firmware`] and [`schedule`] use no OS service (time is passed in), so the loop is
+//! tested with the in-memory transports of [`transport`]; the other modules are thin OS
+//! wrappers.
+
+pub mod firmware;
+pub mod schedule;
+pub mod transport;
+
+pub use firmware::{Firmware, FirmwareParams, InlinePlanner, PlanExec, PlanRequest, PlanResult};
+pub use schedule::{Release, ReleaseGate, Scheduler, TickEvents, TimingConfig};
+pub use transport::{CanBus, Datagrams, MemCan, MemUdp, SimRobot};

@@ -8,12 +8,14 @@
 //! - [`packet`]: the checked header view and the emitter;
 //! - [`auth`]: the key, the MAC, the sliding replay window, the source allow-list;
 //! - [`tracks`], [`map`], [`telemetry`]: the three message bodies (parse + emit representations);
-//! - [`receiver`]: all checks in order, one call per datagram, every rejection counted.
+//! - [`receiver`]: all checks in order, one call per datagram, every rejection counted;
+//! - [`sender`]: the producer side (numbering and signing).
 
 pub mod auth;
 pub mod map;
 pub mod packet;
 pub mod receiver;
+pub mod sender;
 pub mod telemetry;
 pub mod tracks;
 
@@ -21,6 +23,7 @@ pub use auth::{Key, ReplayWindow};
 pub use map::MapMsg;
 pub use packet::{Kind, Packet, HEADER_LEN, MAX_DATAGRAM, TAG_LEN};
 pub use receiver::{Received, Receiver, RxConfig, RxCounters, RxError};
+pub use sender::Sender;
 pub use telemetry::TelemetryMsg;
 pub use tracks::{TrackMsg, WireTrack};
 

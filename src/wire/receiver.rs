@@ -1,7 +1,7 @@
 //! One call per datagram: every check in order, every rejection counted.
 //!
 //! Order: source address → envelope (length, magic, version, kind) → MAC → timestamp
-//! freshness → replay window → body. Nothing is recorded for a datagram that fails a
+//! freshness → replay window → timestamp order → body. Nothing is recorded for a datagram that fails a
 //! check, so a forged packet cannot move the replay window.
 
 use super::auth::{AllowList, Key, ReplayError, ReplayWindow};
@@ -42,6 +42,8 @@ pub enum RxError {
     Future,
     /// The sequence number was seen before or is older than the window.
     Replay(ReplayError),
+    /// The timestamp is not newer than the last accepted message of the same kind.
+    Reordered,
     /// A valid envelope of a kind the firmware does not accept (telemetry).
     UnexpectedKind,
     /// The body is malformed or invalid.
@@ -58,6 +60,7 @@ impl core::fmt::Display for RxError {
             RxError::Future => f.write_str("timestamp in the future"),
             RxError::Replay(ReplayError::Replayed) => f.write_str("replayed sequence number"),
             RxError::Replay(ReplayError::TooOld) => f.write_str("sequence number too old"),
+            RxError::Reordered => f.write_str("timestamp not newer than the last accepted"),
             RxError::UnexpectedKind => f.write_str("unexpected message kind"),
             RxError::Body(e) => write!(f, "{e}"),
         }
@@ -104,7 +107,7 @@ impl RxCounters {
             RxError::Source => &mut self.source,
             RxError::Packet(_) => &mut self.malformed,
             RxError::BadMac => &mut self.bad_mac,
-            RxError::Stale | RxError::Future => &mut self.stale,
+            RxError::Stale | RxError::Future | RxError::Reordered => &mut self.stale,
             RxError::Replay(_) => &mut self.replayed,
             RxError::UnexpectedKind => &mut self.unexpected,
             RxError::Body(_) => &mut self.bad_body,
@@ -134,6 +137,7 @@ pub struct Receiver {
     allow: AllowList,
     cfg: RxConfig,
     windows: [ReplayWindow; 2],
+    last_ts: [Option<i64>; 2],
     tracks: TrackMsg,
     map: Option<MapMsg>,
     /// Counters.
@@ -148,6 +152,7 @@ impl Receiver {
             allow,
             cfg,
             windows: [ReplayWindow::new(); 2],
+            last_ts: [None; 2],
             tracks: TrackMsg::default(),
             map: None,
             counters: RxCounters::default(),
@@ -200,11 +205,15 @@ impl Receiver {
         };
         let seq = p.seq();
         self.windows[w].check(seq).map_err(RxError::Replay)?;
+        if self.last_ts[w].is_some_and(|last| ts <= last) {
+            return Err(RxError::Reordered);
+        }
         match kind {
             Kind::Tracks => self.tracks = TrackMsg::parse(p.body()).map_err(RxError::Body)?,
             _ => self.map = Some(MapMsg::parse(p.body()).map_err(RxError::Body)?),
         }
         self.windows[w].accept(seq).map_err(RxError::Replay)?;
+        self.last_ts[w] = Some(ts);
         Ok(Received {
             kind,
             seq,
@@ -288,14 +297,14 @@ mod tests {
             Err(RxError::Replay(ReplayError::Replayed))
         );
         // A forged packet did not move the window: seq 6 is still fresh.
-        let n6 = tracks_dgram(&key(), 6, WALL, &mut f);
+        let n6 = tracks_dgram(&key(), 6, WALL + 1, &mut f);
         assert!(r.receive(src, &f[..n6], WALL).is_ok());
         let nt = emit(&mut f, &key(), Kind::Telemetry, 7, WALL, |_| {
             Ok::<usize, ()>(0)
         })
         .unwrap();
         assert_eq!(r.receive(src, &f[..nt], WALL), Err(RxError::UnexpectedKind));
-        let nb = emit(&mut f, &key(), Kind::Tracks, 8, WALL, |b| {
+        let nb = emit(&mut f, &key(), Kind::Tracks, 8, WALL + 2, |b| {
             b[0] = 1;
             Ok::<usize, ()>(1)
         })
@@ -305,8 +314,11 @@ mod tests {
             Err(RxError::Body(BodyError::Malformed))
         );
         // ... and a bad body did not consume its sequence number either.
-        let n8 = tracks_dgram(&key(), 8, WALL, &mut f);
+        let n8 = tracks_dgram(&key(), 8, WALL + 2, &mut f);
         assert!(r.receive(src, &f[..n8], WALL).is_ok());
+        // A newer sequence number with an older timestamp is reordered.
+        let n9 = tracks_dgram(&key(), 9, WALL + 1, &mut f);
+        assert_eq!(r.receive(src, &f[..n9], WALL), Err(RxError::Reordered));
         let c = r.counters;
         assert_eq!(
             (
@@ -318,9 +330,9 @@ mod tests {
                 c.unexpected,
                 c.bad_body
             ),
-            (1, 1, 1, 2, 1, 1, 1)
+            (1, 1, 1, 3, 1, 1, 1)
         );
-        assert_eq!(c.rejected(), 8);
+        assert_eq!(c.rejected(), 9);
         assert_eq!(c.tracks, 3);
     }
 }

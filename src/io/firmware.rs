@@ -1,0 +1,581 @@
+//! The firmware loop as a pure state machine over transports: one [`Firmware::tick`] per
+//! 50 Hz I/O tick, time passed in. The binary wraps it with the OS clock, SocketCAN, UDP and
+//! a planner thread; tests run it on in-memory transports with simulated time.
+//!
+//! One tick: drain CAN (bounded) → drain UDP (bounded; authenticate, decode) → collect a
+//! finished plan → release (planned command or fallback) → start planning (at planning
+//! ticks) → watchdog → encode → send; at release ticks, one telemetry datagram.
+
+use super::schedule::{Release, ReleaseGate, Scheduler, TickEvents, TimingConfig};
+use super::transport::{CanBus, Datagrams};
+use crate::capacity::{MAP_BYTES, MAX_PEOPLE};
+use crate::drive::{ControlState, DeadReckoning, DriveConfig, Driver, FrameQueue};
+use crate::planner::{Output, Planner, Status};
+use crate::types::{Command, Instant, LocalMap, Observation, PersonObs, Pose2};
+use crate::watchdog::{Inputs, Watchdog, WatchdogConfig};
+use crate::wire::auth::AllowList;
+use crate::wire::packet::emit;
+use crate::wire::telemetry::status_code;
+use crate::wire::{Key, Kind, Receiver, RxConfig, RxError, TelemetryMsg, MAX_DATAGRAM};
+use std::net::SocketAddr;
+
+/// Everything the loop needs besides the planner.
+#[derive(Debug, Clone)]
+pub struct FirmwareParams {
+    /// Loop timing.
+    pub timing: TimingConfig,
+    /// Driver.
+    pub drive: DriveConfig,
+    /// Watchdog.
+    pub watchdog: WatchdogConfig,
+    /// Datagram freshness.
+    pub rx: RxConfig,
+    /// Tracks below this confidence are not planned around.
+    pub min_confidence: f32,
+    /// A local map older than this is not used, ms.
+    pub map_timeout_ms: u32,
+    /// Most datagrams read per tick.
+    pub max_datagrams_per_tick: usize,
+    /// Most CAN frames read per tick.
+    pub max_frames_per_tick: usize,
+    /// Where telemetry goes, if anywhere.
+    pub telemetry: Option<SocketAddr>,
+    /// Log every released command at info level (`--dry-run`).
+    pub log_commands: bool,
+}
+
+impl Default for FirmwareParams {
+    fn default() -> Self {
+        Self {
+            timing: TimingConfig::default(),
+            drive: DriveConfig::default(),
+            watchdog: WatchdogConfig::default(),
+            rx: RxConfig::default(),
+            min_confidence: 0.0,
+            map_timeout_ms: 1000,
+            max_datagrams_per_tick: 16,
+            max_frames_per_tick: 64,
+            telemetry: None,
+            log_commands: false,
+        }
+    }
+}
+
+/// The inputs of one planning cycle, copied out of the loop (fixed size).
+#[derive(Debug, Clone)]
+pub struct PlanRequest {
+    /// Cycle number.
+    pub cycle: u64,
+    /// Its planning tick.
+    pub tick: Instant,
+    /// Observation time (measurement time of the newest track message, local clock).
+    pub time: Instant,
+    /// Robot pose (dead-reckoned to the planning tick).
+    pub robot: Pose2,
+    /// Target id.
+    pub target_id: Option<u32>,
+    /// People (`n_people` valid).
+    pub people: [PersonObs; MAX_PEOPLE],
+    /// Valid people.
+    pub n_people: usize,
+    /// Local map (valid when `has_map`).
+    pub map: LocalMap,
+    /// A fresh map is present.
+    pub has_map: bool,
+}
+
+impl PlanRequest {
+    /// An empty request.
+    pub const fn new() -> Self {
+        Self {
+            cycle: 0,
+            tick: Instant::from_micros(0),
+            time: Instant::from_micros(0),
+            robot: Pose2::new(0.0, 0.0, 0.0),
+            target_id: None,
+            people: [PersonObs::new(0, 0.0, 0.0); MAX_PEOPLE],
+            n_people: 0,
+            map: LocalMap::empty(0.0, 0.0, 1.0),
+            has_map: false,
+        }
+    }
+
+    /// The planner's view of it (borrowed, no allocation).
+    pub fn observation(&self) -> Observation<'_> {
+        Observation {
+            time: self.time,
+            robot: self.robot,
+            target_id: self.target_id,
+            people: &self.people[..self.n_people.min(MAX_PEOPLE)],
+            map: self.has_map.then_some(&self.map),
+        }
+    }
+}
+
+impl Default for PlanRequest {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// A finished plan.
+#[derive(Debug, Clone)]
+pub struct PlanResult {
+    /// Cycle number.
+    pub cycle: u64,
+    /// When planning finished (the executor's clock).
+    pub finished: Instant,
+    /// The planner output.
+    pub output: Output,
+    /// The planning part of the cycle's telemetry.
+    pub telemetry: TelemetryMsg,
+}
+
+/// Runs the planner for the loop: in-line (tests), or on a thread (the binary).
+pub trait PlanExec {
+    /// Starts planning `req` (a previous unfinished request may be abandoned).
+    fn start(&mut self, req: &PlanRequest);
+    /// A finished result, if any.
+    fn poll(&mut self) -> Option<PlanResult>;
+}
+
+/// Fills the planning fields of a telemetry message from the planner after `update`.
+pub fn planning_telemetry(
+    planner: &Planner,
+    req: &PlanRequest,
+    out: &Output,
+    compute_us: u32,
+    t: &mut TelemetryMsg,
+) {
+    let d = planner.diagnostics();
+    t.cycle = req.cycle as u32;
+    t.tick_us = req.tick.micros;
+    t.status = status_code(out.status);
+    t.planned = [out.command.v, out.command.omega];
+    t.robot = req.robot;
+    t.point = d.point.map(|p| [p.x, p.y]);
+    t.terms = d.terms;
+    t.total = d.total;
+    t.goals.clear();
+    for g in &d.goals[..d.steps.min(d.goals.len())] {
+        let _ = t.goals.push([g.x, g.y]);
+    }
+    t.optimal.clear();
+    let m = planner.mppi();
+    if d.mppi.steps > 0 {
+        for p in &m.optimal[..(d.mppi.steps as usize + 1).min(m.optimal.len())] {
+            let _ = t.optimal.push(*p);
+        }
+    }
+    t.target = None;
+    t.people.clear();
+    for p in &req.people[..req.n_people.min(MAX_PEOPLE)] {
+        if Some(p.id) == req.target_id {
+            t.target = Some([p.x, p.y]);
+        } else {
+            let _ = t.people.push([p.x, p.y]);
+        }
+    }
+    t.compute_us = compute_us;
+}
+
+/// Plans synchronously inside `start`; the result is stamped `tick + delay_us`
+/// (simulated compute time) so tests can exercise the release rule.
+pub struct InlinePlanner {
+    /// The planner.
+    pub planner: Planner,
+    /// Simulated compute time, µs.
+    pub delay_us: i64,
+    result: Option<PlanResult>,
+}
+
+impl InlinePlanner {
+    /// An in-line executor.
+    pub fn new(planner: Planner, delay_us: i64) -> Self {
+        Self {
+            planner,
+            delay_us,
+            result: None,
+        }
+    }
+}
+
+impl PlanExec for InlinePlanner {
+    fn start(&mut self, req: &PlanRequest) {
+        let out = self.planner.update(&req.observation());
+        let r = self.result.get_or_insert_with(|| PlanResult {
+            cycle: 0,
+            finished: req.tick,
+            output: out,
+            telemetry: TelemetryMsg::default(),
+        });
+        r.cycle = req.cycle;
+        r.finished = req.tick.add_micros(self.delay_us);
+        r.output = out;
+        planning_telemetry(
+            &self.planner,
+            req,
+            &out,
+            self.delay_us.max(0) as u32,
+            &mut r.telemetry,
+        );
+    }
+
+    fn poll(&mut self) -> Option<PlanResult> {
+        self.result.take()
+    }
+}
+
+/// Loop counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LoopCounters {
+    /// Ticks run.
+    pub ticks: u64,
+    /// Planning cycles started.
+    pub plans: u64,
+    /// Releases.
+    pub releases: u64,
+    /// Releases that were planned commands.
+    pub planned_releases: u64,
+    /// CAN frames that could not be sent.
+    pub can_send_failures: u32,
+    /// Ticks whose datagram drain stopped at the bound (more were waiting).
+    pub udp_bound_hits: u32,
+    /// Ticks whose CAN drain stopped at the bound.
+    pub can_bound_hits: u32,
+    /// Telemetry datagrams sent.
+    pub telemetry_sent: u32,
+    /// Telemetry datagrams that failed.
+    pub telemetry_failures: u32,
+    /// Worst wake-up lateness, µs.
+    pub max_wake_late_us: u32,
+}
+
+/// The firmware loop state.
+pub struct Firmware {
+    p: FirmwareParams,
+    key: Key,
+    rx: Receiver,
+    driver: Driver,
+    dr: DeadReckoning,
+    wd: Watchdog,
+    sched: Scheduler,
+    gate: ReleaseGate<Output>,
+    result: Option<PlanResult>,
+    last_track: Option<Instant>,
+    last_target: Option<Instant>,
+    obs_time: Option<Instant>,
+    map: LocalMap,
+    map_time: Option<Instant>,
+    active: Command,
+    active_status: Option<Status>,
+    overrun: bool,
+    telem: TelemetryMsg,
+    telem_seq: u64,
+    wake_late_window: u32,
+    buf: [u8; MAX_DATAGRAM],
+    queue: FrameQueue,
+    req: PlanRequest,
+    log_budget: (i64, u32),
+    /// Counters.
+    pub counters: LoopCounters,
+}
+
+impl Firmware {
+    /// A loop whose first tick is due at `start`. Datagrams are accepted from `allow` under
+    /// `key`; telemetry is signed with the same key.
+    pub fn new(p: FirmwareParams, key: Key, allow: AllowList, start: Instant) -> Self {
+        Self {
+            rx: Receiver::new(key.clone(), allow, p.rx),
+            key,
+            driver: Driver::new(p.drive),
+            dr: DeadReckoning::new(),
+            wd: Watchdog::new(p.watchdog),
+            sched: Scheduler::new(start, &p.timing),
+            gate: ReleaseGate::new(),
+            result: None,
+            last_track: None,
+            last_target: None,
+            obs_time: None,
+            map: LocalMap::empty(0.0, 0.0, 1.0),
+            map_time: None,
+            active: Command::ZERO,
+            active_status: None,
+            overrun: false,
+            telem: TelemetryMsg::default(),
+            telem_seq: 0,
+            wake_late_window: 0,
+            buf: [0; MAX_DATAGRAM],
+            queue: FrameQueue::new(),
+            req: PlanRequest::new(),
+            log_budget: (0, 0),
+            counters: LoopCounters::default(),
+            p,
+        }
+    }
+
+    /// When the next tick is due.
+    pub fn next_deadline(&self) -> Instant {
+        self.sched.next_deadline()
+    }
+
+    /// The driver.
+    pub fn driver(&self) -> &Driver {
+        &self.driver
+    }
+
+    /// The driver, mutable (e.g. to request a clear-error).
+    pub fn driver_mut(&mut self) -> &mut Driver {
+        &mut self.driver
+    }
+
+    /// The watchdog.
+    pub fn watchdog(&self) -> &Watchdog {
+        &self.wd
+    }
+
+    /// The datagram receiver (counters, last messages).
+    pub fn receiver(&self) -> &Receiver {
+        &self.rx
+    }
+
+    /// The scheduler.
+    pub fn scheduler(&self) -> &Scheduler {
+        &self.sched
+    }
+
+    /// The release gate (overrun counters).
+    pub fn gate(&self) -> &ReleaseGate<Output> {
+        &self.gate
+    }
+
+    /// True while the systemd watchdog may be kicked.
+    pub fn healthy(&self) -> bool {
+        self.wd.healthy()
+    }
+
+    /// True when the robot runs refused v1 firmware (the binary exits).
+    pub fn refused(&self) -> bool {
+        self.driver.state() == ControlState::LegacyFirmware
+    }
+
+    fn log_drop(&mut self, now: Instant, src: SocketAddr, e: RxError) {
+        // At most 10 drop messages a second: a flood cannot flood the log.
+        let sec = now.micros / 1_000_000;
+        if self.log_budget.0 != sec {
+            self.log_budget = (sec, 0);
+        }
+        self.log_budget.1 += 1;
+        if self.log_budget.1 <= 10 {
+            log::warn!("udp: dropped datagram from {src}: {e}");
+        }
+    }
+
+    /// Runs the tick due at `now` (None when none is due yet). `wall_us` is the wall clock,
+    /// µs since the Unix epoch, for datagram freshness.
+    pub fn tick(
+        &mut self,
+        now: Instant,
+        wall_us: i64,
+        can: &mut impl CanBus,
+        udp: &mut impl Datagrams,
+        exec: &mut impl PlanExec,
+    ) -> Option<TickEvents> {
+        let ev = self.sched.poll(now)?;
+        self.counters.ticks += 1;
+        let late = now
+            .micros
+            .saturating_sub(ev.deadline.micros)
+            .clamp(0, u32::MAX as i64) as u32;
+        self.counters.max_wake_late_us = self.counters.max_wake_late_us.max(late);
+        self.wake_late_window = self.wake_late_window.max(late);
+
+        // CAN in.
+        can.service(now);
+        let mut n = 0;
+        while n < self.p.max_frames_per_tick {
+            let Some(f) = can.recv() else { break };
+            let _ = self.driver.on_frame(now, &f);
+            n += 1;
+        }
+        if n == self.p.max_frames_per_tick {
+            self.counters.can_bound_hits += 1;
+        }
+
+        // UDP in.
+        let mut n = 0;
+        while n < self.p.max_datagrams_per_tick {
+            let Some((len, src)) = udp.recv(&mut self.buf) else {
+                break;
+            };
+            n += 1;
+            match self.rx.receive(src.ip(), &self.buf[..len], wall_us) {
+                Ok(r) if r.kind == Kind::Tracks => {
+                    let meas = now.add_micros(-r.age_us.max(0));
+                    let meas = match self.obs_time {
+                        Some(prev) if meas <= prev => prev.add_micros(1),
+                        _ => meas,
+                    };
+                    self.obs_time = Some(meas);
+                    self.last_track = Some(now);
+                    let t = self.rx.tracks();
+                    if t.target().is_some() {
+                        self.last_target = Some(now);
+                    }
+                    self.dr.anchor(t.robot, meas, &self.driver.odometer);
+                }
+                Ok(_) => {
+                    if let Some(m) = self.rx.map() {
+                        m.write_to(&mut self.map);
+                        self.map_time = Some(now);
+                    }
+                }
+                Err(e) => self.log_drop(now, src, e),
+            }
+        }
+        if n == self.p.max_datagrams_per_tick {
+            self.counters.udp_bound_hits += 1;
+        }
+
+        // Finished plans.
+        while let Some(r) = exec.poll() {
+            self.gate.complete(r.cycle, r.finished, r.output);
+            self.result = Some(r);
+        }
+
+        // Release.
+        if let Some(c) = ev.release {
+            self.counters.releases += 1;
+            match self.gate.release(c, now) {
+                Release::Planned(out) => {
+                    self.active = out.command;
+                    self.active_status = Some(out.status);
+                    self.overrun = false;
+                    self.counters.planned_releases += 1;
+                }
+                Release::Fallback => {
+                    self.active = Command::ZERO;
+                    self.overrun = true;
+                    log::warn!("loop: cycle {c} not planned by its release: fallback released (overruns {})", self.gate.overruns);
+                }
+            }
+            self.wd.on_release(self.overrun);
+        }
+
+        // Plan.
+        if let Some(c) = ev.plan {
+            self.counters.plans += 1;
+            self.fill_request(c, ev.deadline, now);
+            self.gate.start(c);
+            exec.start(&self.req);
+        }
+
+        // Watchdog, encode, send.
+        let inputs = Inputs {
+            now,
+            last_track: self.last_track,
+            last_target: self.last_target,
+            feedback_age_us: self.driver.feedback_age_us(now),
+            control: self.driver.state(),
+            overrun: self.overrun,
+            planner: self.active_status,
+        };
+        let cmd = self.wd.step(&inputs, self.active);
+        let sent = self.driver.tick(now, cmd, &mut self.queue);
+        for f in self.queue.iter() {
+            if !can.send(f) {
+                self.counters.can_send_failures = self.counters.can_send_failures.saturating_add(1);
+            }
+        }
+
+        if let Some(c) = ev.release {
+            let s = sent.to_command();
+            if self.p.log_commands {
+                log::info!(
+                    "cycle {c}: planned v={:.3} w={:.3} ({}) -> sent v={:.3} w={:.3} [{}; {}]",
+                    self.active.v,
+                    self.active.omega,
+                    if self.overrun { "fallback" } else { "plan" },
+                    s.v,
+                    s.omega,
+                    self.wd.reaction().name(),
+                    self.driver.state().name()
+                );
+            }
+            if let Some(to) = self.p.telemetry {
+                self.send_telemetry(c, s, to, udp);
+            }
+        }
+        Some(ev)
+    }
+
+    fn fill_request(&mut self, c: u64, tick: Instant, now: Instant) {
+        let t = self.rx.tracks();
+        let r = &mut self.req;
+        r.cycle = c;
+        r.tick = tick;
+        match self.obs_time {
+            Some(obs) => {
+                r.time = obs;
+                r.robot = self.dr.estimate(&self.driver.odometer).unwrap_or(t.robot);
+                r.target_id = t.target_id;
+                r.n_people = t.people(self.p.min_confidence, &mut r.people);
+            }
+            None => {
+                r.time = now;
+                r.robot = Pose2::default();
+                r.target_id = None;
+                r.n_people = 0;
+            }
+        }
+        let fresh = self.map_time.is_some_and(|mt| {
+            now.micros.saturating_sub(mt.micros) <= self.p.map_timeout_ms as i64 * 1000
+        });
+        r.has_map = fresh;
+        if fresh {
+            r.map.origin_x = self.map.origin_x;
+            r.map.origin_y = self.map.origin_y;
+            r.map.resolution = self.map.resolution;
+            r.map.bits[..MAP_BYTES].copy_from_slice(&self.map.bits);
+        }
+    }
+
+    fn send_telemetry(&mut self, c: u64, sent: Command, to: SocketAddr, udp: &mut impl Datagrams) {
+        let t = &mut self.telem;
+        match &self.result {
+            Some(r) if r.cycle == c && !self.overrun => t.clone_from(&r.telemetry),
+            _ => {
+                t.status = 255;
+                t.cycle = c as u32;
+                t.planned = [0.0, 0.0];
+                t.goals.clear();
+                t.optimal.clear();
+                t.people.clear();
+                t.point = None;
+                t.target = None;
+            }
+        }
+        t.reaction = self.wd.reaction().code();
+        t.faults = self.wd.faults();
+        t.control = self.driver.state().code();
+        t.released = [sent.v, sent.omega];
+        t.max_wake_late_us = self.wake_late_window;
+        t.overruns = self.gate.overruns;
+        t.rejected = self.rx.counters.rejected();
+        self.wake_late_window = 0;
+        self.telem_seq += 1;
+        let ts = t.tick_us;
+        let n = emit(
+            &mut self.buf,
+            &self.key,
+            Kind::Telemetry,
+            self.telem_seq,
+            ts,
+            |b| t.emit(b),
+        );
+        match n {
+            Ok(n) if udp.send_to(&self.buf[..n], to) => self.counters.telemetry_sent += 1,
+            _ => self.counters.telemetry_failures += 1,
+        }
+    }
+}

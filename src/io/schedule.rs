@@ -1,0 +1,309 @@
+//! The pure scheduler: a 50 Hz I/O tick on an absolute grid, a planning tick every
+//! `plan_every` I/O ticks, and the release rule. No clock: time is passed in.
+//!
+//! Tick `n` is due at `t0 + n·io_period` (absolute deadlines: no drift, whatever the
+//! wake-up latency). Cycle `c` is planned at tick `c·plan_every` and its command is released
+//! at tick `c·plan_every + release_ticks`, i.e. at a fixed offset after its planning tick,
+//! whatever the compute time. A plan not finished by then is replaced by a fallback and
+//! counted as an overrun; a result arriving after its release is discarded.
+
+use crate::types::Instant;
+use serde::{Deserialize, Serialize};
+
+/// Loop timing (TOML section `[timing]`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TimingConfig {
+    /// I/O tick period, ms (motion commands are sent every tick).
+    pub io_period_ms: u32,
+    /// Planning period, ms (a multiple of `io_period_ms`).
+    pub plan_period_ms: u32,
+    /// Release offset after each planning tick, ms (a multiple of `io_period_ms`, in
+    /// `[io_period_ms, plan_period_ms]`).
+    pub release_offset_ms: u32,
+}
+
+impl Default for TimingConfig {
+    fn default() -> Self {
+        Self {
+            io_period_ms: 20,
+            plan_period_ms: 100,
+            release_offset_ms: 60,
+        }
+    }
+}
+
+impl TimingConfig {
+    /// Checks every field; the error names it.
+    pub fn validate(&self) -> Result<(), &'static str> {
+        if !(5..=100).contains(&self.io_period_ms) {
+            return Err("timing.io_period_ms must be in [5, 100] (the robot stops after 500 ms without commands)");
+        }
+        if self.plan_period_ms < self.io_period_ms
+            || self.plan_period_ms % self.io_period_ms != 0
+            || self.plan_period_ms > 1000
+        {
+            return Err("timing.plan_period_ms must be a multiple of io_period_ms, at most 1000");
+        }
+        if self.release_offset_ms % self.io_period_ms != 0
+            || self.release_offset_ms < self.io_period_ms
+            || self.release_offset_ms > self.plan_period_ms
+        {
+            return Err("timing.release_offset_ms must be a multiple of io_period_ms in [io_period_ms, plan_period_ms]");
+        }
+        Ok(())
+    }
+}
+
+/// What is due at one tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TickEvents {
+    /// Tick number since start.
+    pub tick: u64,
+    /// Its deadline.
+    pub deadline: Instant,
+    /// The cycle whose command is released now (handled before `plan`).
+    pub release: Option<u64>,
+    /// The cycle planned now.
+    pub plan: Option<u64>,
+    /// Ticks skipped because the caller woke too late.
+    pub skipped: u64,
+}
+
+/// The scheduler.
+#[derive(Debug, Clone)]
+pub struct Scheduler {
+    t0: Instant,
+    period_us: i64,
+    plan_every: u64,
+    release_ticks: u64,
+    next: u64,
+    /// Ticks skipped since start.
+    pub skipped: u64,
+}
+
+impl Scheduler {
+    /// A scheduler whose tick 0 is at `t0` (the configuration must be valid).
+    pub fn new(t0: Instant, cfg: &TimingConfig) -> Self {
+        let io = cfg.io_period_ms.max(1) as u64;
+        Self {
+            t0,
+            period_us: io as i64 * 1000,
+            plan_every: (cfg.plan_period_ms as u64 / io).max(1),
+            release_ticks: (cfg.release_offset_ms as u64 / io).max(1),
+            next: 0,
+            skipped: 0,
+        }
+    }
+
+    /// Deadline of tick `n`.
+    pub fn deadline(&self, n: u64) -> Instant {
+        self.t0
+            .add_micros((n as i64).saturating_mul(self.period_us))
+    }
+
+    /// When the next tick is due.
+    pub fn next_deadline(&self) -> Instant {
+        self.deadline(self.next)
+    }
+
+    /// The release instant of cycle `c`.
+    pub fn release_deadline(&self, c: u64) -> Instant {
+        self.deadline(c * self.plan_every + self.release_ticks)
+    }
+
+    /// The events of the next tick if it is due at `now` (None when early). When the caller
+    /// is late by whole periods, the missed ticks are skipped (counted) and the latest due
+    /// tick is run: deadlines stay on the grid.
+    pub fn poll(&mut self, now: Instant) -> Option<TickEvents> {
+        if now < self.next_deadline() {
+            return None;
+        }
+        let due = ((now.micros - self.t0.micros) / self.period_us) as u64;
+        let skipped = due.saturating_sub(self.next);
+        self.skipped += skipped;
+        let n = due.max(self.next);
+        self.next = n + 1;
+        let plan = (n % self.plan_every == 0).then_some(n / self.plan_every);
+        let release = (n >= self.release_ticks && (n - self.release_ticks) % self.plan_every == 0)
+            .then(|| (n - self.release_ticks) / self.plan_every);
+        Some(TickEvents {
+            tick: n,
+            deadline: self.deadline(n),
+            release,
+            plan,
+            skipped,
+        })
+    }
+}
+
+/// What the release rule decided.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Release<T> {
+    /// The plan was ready in time.
+    Planned(T),
+    /// It was not: a fallback is released, the overrun counted.
+    Fallback,
+}
+
+/// Holds at most one plan in flight and applies the release rule.
+#[derive(Debug, Clone)]
+pub struct ReleaseGate<T> {
+    in_flight: Option<u64>,
+    ready: Option<(u64, Instant, T)>,
+    /// Overruns (fallbacks released).
+    pub overruns: u32,
+    /// Results discarded because they came after their release.
+    pub late_results: u32,
+}
+
+impl<T: Copy + PartialEq> Default for ReleaseGate<T> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Copy + PartialEq> ReleaseGate<T> {
+    /// Empty.
+    pub const fn new() -> Self {
+        Self {
+            in_flight: None,
+            ready: None,
+            overruns: 0,
+            late_results: 0,
+        }
+    }
+
+    /// Planning of cycle `c` started.
+    pub fn start(&mut self, c: u64) {
+        self.in_flight = Some(c);
+    }
+
+    /// A plan for cycle `c` finished at `finished`. Results for other cycles are late.
+    pub fn complete(&mut self, c: u64, finished: Instant, v: T) {
+        if self.in_flight == Some(c) {
+            self.ready = Some((c, finished, v));
+        } else {
+            self.late_results += 1;
+        }
+    }
+
+    /// The release of cycle `c` at `now`.
+    pub fn release(&mut self, c: u64, now: Instant) -> Release<T> {
+        let r = match self.ready.take() {
+            Some((rc, fin, v)) if rc == c && fin <= now => Release::Planned(v),
+            Some((rc, _, _)) if rc == c => {
+                self.late_results += 1;
+                Release::Fallback
+            }
+            _ => Release::Fallback,
+        };
+        if self.in_flight == Some(c) {
+            self.in_flight = None;
+        }
+        if r == Release::Fallback {
+            self.overruns += 1;
+        }
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ms(x: i64) -> Instant {
+        Instant::from_millis(x)
+    }
+
+    #[test]
+    fn ticks_plan_and_release_on_the_grid() {
+        let cfg = TimingConfig::default();
+        cfg.validate().unwrap();
+        let mut s = Scheduler::new(ms(1000), &cfg);
+        assert_eq!(s.poll(ms(999)), None);
+        let e = s.poll(ms(1000)).unwrap();
+        assert_eq!((e.tick, e.plan, e.release), (0, Some(0), None));
+        let mut plans = 0;
+        let mut releases = heapless::Vec::<(u64, i64), 16>::new();
+        for k in 1..=25 {
+            // Wake 3 ms late every time: deadlines do not drift.
+            let e = s.poll(ms(1000 + 20 * k + 3)).unwrap();
+            assert_eq!(e.deadline, ms(1000 + 20 * k));
+            plans += e.plan.is_some() as u32;
+            if let Some(c) = e.release {
+                releases.push((c, e.deadline.micros / 1000)).unwrap();
+            }
+            assert_eq!(s.poll(ms(1000 + 20 * k + 4)), None);
+        }
+        assert_eq!(plans, 5);
+        // Cycle c planned at 1000 + 100c, released 60 ms later.
+        assert_eq!(
+            releases.as_slice(),
+            &[(0, 1060), (1, 1160), (2, 1260), (3, 1360), (4, 1460)]
+        );
+        assert_eq!(s.release_deadline(2), ms(1260));
+    }
+
+    #[test]
+    fn late_wakeups_skip_ticks_but_keep_the_grid() {
+        let mut s = Scheduler::new(ms(0), &TimingConfig::default());
+        s.poll(ms(0)).unwrap();
+        let e = s.poll(ms(75)).unwrap();
+        assert_eq!((e.tick, e.skipped, e.deadline), (3, 2, ms(60)));
+        assert_eq!(e.release, Some(0));
+        assert_eq!(s.next_deadline(), ms(80));
+        assert_eq!(s.skipped, 2);
+    }
+
+    #[test]
+    fn release_rule() {
+        let mut g = ReleaseGate::<u8>::new();
+        g.start(0);
+        g.complete(0, ms(30), 7);
+        assert_eq!(g.release(0, ms(60)), Release::Planned(7));
+        // Not done by the release: fallback, and the late result is discarded.
+        g.start(1);
+        assert_eq!(g.release(1, ms(160)), Release::Fallback);
+        g.complete(1, ms(170), 8);
+        assert_eq!((g.overruns, g.late_results), (1, 1));
+        // Finished after the release instant (a result stamped late) is a fallback too.
+        g.start(2);
+        g.complete(2, ms(261), 9);
+        assert_eq!(g.release(2, ms(260)), Release::Fallback);
+        assert_eq!((g.overruns, g.late_results), (2, 2));
+        // A stale result never leaks into a later cycle.
+        g.start(3);
+        g.complete(3, ms(310), 10);
+        assert_eq!(g.release(4, ms(460)), Release::Fallback);
+        assert_eq!(g.overruns, 3);
+    }
+
+    #[test]
+    fn timing_validation() {
+        let bad = TimingConfig {
+            release_offset_ms: 50,
+            ..Default::default()
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .starts_with("timing.release_offset_ms"));
+        let bad = TimingConfig {
+            plan_period_ms: 90,
+            ..Default::default()
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .starts_with("timing.plan_period_ms"));
+        let bad = TimingConfig {
+            io_period_ms: 0,
+            ..Default::default()
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .starts_with("timing.io_period_ms"));
+    }
+}
