@@ -349,6 +349,11 @@ impl Firmware {
         &self.gate
     }
 
+    /// The command released for the current planning period (before the watchdog).
+    pub fn active(&self) -> Command {
+        self.active
+    }
+
     /// True while the systemd watchdog may be kicked.
     pub fn healthy(&self) -> bool {
         self.wd.healthy()

@@ -7,6 +7,7 @@
 //! wrappers.
 
 pub mod firmware;
+pub mod logger;
 pub mod schedule;
 pub mod transport;
 

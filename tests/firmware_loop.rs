@@ -1,0 +1,349 @@
+//! The firmware loop on in-memory transports with simulated time: the release-offset rule,
+//! overrun fallback, watchdog reactions, authentication, v1 refusal and telemetry.
+
+use adap_rpf::capacity::MAX_PEOPLE;
+use adap_rpf::drive::ControlState;
+use adap_rpf::io::firmware::planning_telemetry;
+use adap_rpf::io::{
+    Firmware, FirmwareParams, InlinePlanner, MemUdp, PlanExec, PlanRequest, PlanResult, SimRobot,
+};
+use adap_rpf::watchdog::{Fault, Reaction, WatchdogConfig};
+use adap_rpf::wire::auth::AllowList;
+use adap_rpf::wire::{Key, Packet, Sender, TelemetryMsg, TrackMsg, WireTrack, MAX_DATAGRAM};
+use adap_rpf::{Command, Instant, Output, Planner, PlannerConfig, Pose2, Status};
+use std::net::SocketAddr;
+
+const WALL0: i64 = 1_800_000_000_000_000;
+const SRC: &str = "10.1.1.1:5000";
+const TELEM: &str = "10.1.1.9:6000";
+
+fn key() -> Key {
+    Key::new(b"an example key of 32 bytes......").unwrap()
+}
+
+fn allow() -> AllowList {
+    let mut a = AllowList::new();
+    a.push("10.1.1.1".parse().unwrap()).unwrap();
+    a
+}
+
+/// Returns `v = 0.1·(cycle + 1)` after a fixed simulated compute time.
+struct Scripted {
+    delay_us: i64,
+    result: Option<PlanResult>,
+}
+
+impl PlanExec for Scripted {
+    fn start(&mut self, req: &PlanRequest) {
+        self.result = Some(PlanResult {
+            cycle: req.cycle,
+            finished: req.tick.add_micros(self.delay_us),
+            output: Output {
+                command: Command::new(0.1 * (req.cycle as f32 + 1.0), 0.0),
+                status: Status::Following,
+            },
+            telemetry: TelemetryMsg::default(),
+        });
+    }
+    fn poll(&mut self) -> Option<PlanResult> {
+        self.result.take()
+    }
+}
+
+struct Rig {
+    fw: Firmware,
+    robot: SimRobot,
+    udp: MemUdp,
+    sender: Sender,
+    ms: i64,
+    buf: [u8; MAX_DATAGRAM],
+}
+
+impl Rig {
+    fn new(mut p: FirmwareParams) -> Self {
+        p.telemetry = Some(TELEM.parse().unwrap());
+        Self {
+            fw: Firmware::new(p, key(), allow(), Instant::from_millis(0)),
+            robot: SimRobot::default(),
+            udp: MemUdp::default(),
+            sender: Sender::new(key(), 1),
+            ms: 0,
+            buf: [0; MAX_DATAGRAM],
+        }
+    }
+
+    fn send_tracks(&mut self, with_target: bool) {
+        let mut m = TrackMsg::new(Pose2::new(0.0, 0.0, 0.0), Some(1));
+        if with_target {
+            m.tracks.push(WireTrack::new(1, 2.0, 0.0)).unwrap();
+        }
+        let wall = WALL0 + self.ms * 1000;
+        let n = self.sender.tracks(&m, wall - 5000, &mut self.buf).unwrap();
+        assert!(self.udp.inject(&self.buf[..n], SRC.parse().unwrap()));
+    }
+
+    /// Runs one 20 ms tick (sending tracks every 100 ms when `tracks`).
+    fn tick(&mut self, exec: &mut impl PlanExec, tracks: bool) -> adap_rpf::io::TickEvents {
+        if tracks && self.ms % 100 == 0 {
+            self.send_tracks(true);
+        }
+        let ev = self
+            .fw
+            .tick(
+                Instant::from_millis(self.ms),
+                WALL0 + self.ms * 1000,
+                &mut self.robot,
+                &mut self.udp,
+                exec,
+            )
+            .expect("a tick is due every 20 ms");
+        self.ms += 20;
+        ev
+    }
+}
+
+fn fast() -> FirmwareParams {
+    FirmwareParams {
+        watchdog: WatchdogConfig {
+            accel_v: 20.0,
+            stop_decel_v: 20.0,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
+#[test]
+fn planned_command_is_released_exactly_at_the_offset() {
+    let mut rig = Rig::new(fast());
+    let mut exec = Scripted {
+        delay_us: 35_000,
+        result: None,
+    };
+    for _ in 0..50 {
+        rig.tick(&mut exec, true);
+    }
+    assert!(rig.fw.driver().in_control());
+    // From now on, watch when the active command changes.
+    let mut changes = 0;
+    for _ in 0..100 {
+        let before = rig.fw.active();
+        let ev = rig.tick(&mut exec, true);
+        let after = rig.fw.active();
+        if before != after {
+            changes += 1;
+            let c = ev.release.expect("commands change only at release ticks");
+            assert_eq!(ev.tick % 5, 3, "release 60 ms after the planning tick");
+            assert!((after.v - 0.1 * (c as f32 + 1.0)).abs() < 1e-6, "cycle {c}'s own plan");
+        }
+        if let Some(c) = ev.release {
+            assert_eq!(ev.deadline, rig.fw.scheduler().release_deadline(c));
+        }
+    }
+    assert_eq!(changes, 20);
+    assert_eq!(rig.fw.gate().overruns, 0);
+    assert_eq!(rig.fw.watchdog().reaction(), Reaction::None);
+    assert!(rig.fw.healthy());
+}
+
+#[test]
+fn late_plan_releases_fallback_and_counts_overruns() {
+    let mut rig = Rig::new(fast());
+    let mut ok = Scripted {
+        delay_us: 10_000,
+        result: None,
+    };
+    for _ in 0..100 {
+        rig.tick(&mut ok, true);
+    }
+    let cruising = rig.robot.velocity.0;
+    assert!(cruising > 1.0, "{cruising}");
+    // Planning now takes 70 ms > 60 ms offset: every release is a fallback.
+    let mut slow = Scripted {
+        delay_us: 70_000,
+        result: None,
+    };
+    let releases_before = rig.fw.counters.planned_releases;
+    for _ in 0..10 {
+        rig.tick(&mut slow, true);
+    }
+    assert_eq!(rig.fw.counters.planned_releases, releases_before);
+    assert_eq!(rig.fw.gate().overruns, 2);
+    assert!(rig.fw.watchdog().has(Fault::PlannerOverrun));
+    assert_eq!(rig.fw.watchdog().reaction(), Reaction::Fallback);
+    assert!(rig.robot.velocity.0 < cruising, "fallback decelerates");
+    for _ in 0..20 {
+        rig.tick(&mut slow, true);
+    }
+    assert!(!rig.fw.healthy(), "5 consecutive overruns: no systemd kick");
+    assert_eq!(rig.robot.velocity.0, 0.0);
+    // Planning in time again: recovers.
+    for _ in 0..10 {
+        rig.tick(&mut ok, true);
+    }
+    assert!(rig.fw.healthy());
+    assert!(!rig.fw.watchdog().has(Fault::PlannerOverrun));
+}
+
+#[test]
+fn real_planner_follows_and_track_silence_stops_the_robot() {
+    let mut p = FirmwareParams::default();
+    p.watchdog.accel_v = 1.0;
+    let mut rig = Rig::new(p);
+    let mut cfg = PlannerConfig::default();
+    cfg.mppi.samples = 64;
+    let mut exec = InlinePlanner::new(Planner::new(cfg).unwrap(), 5_000);
+    for _ in 0..100 {
+        rig.tick(&mut exec, true);
+    }
+    assert_eq!(rig.fw.driver().state(), ControlState::InControl);
+    assert!(rig.fw.counters.planned_releases >= 19);
+    assert!(rig.robot.commands >= 100);
+    // Telemetry went out at each release and decodes under the key.
+    assert!(rig.udp.sent >= 19);
+    let (bytes, to) = rig.udp.outbox.back().unwrap();
+    assert_eq!(*to, TELEM.parse::<SocketAddr>().unwrap());
+    let pkt = Packet::new_checked(&bytes[..]).unwrap();
+    assert!(pkt.verify(&key()));
+    let t = TelemetryMsg::parse(pkt.body()).unwrap();
+    assert_eq!(t.status, 0, "following");
+    assert_eq!(t.target, Some([2.0, 0.0]));
+    assert!(!t.goals.is_empty() && !t.optimal.is_empty());
+    // Tracks stop: after 300 ms the watchdog decelerates to standstill within 1 m/s².
+    let v0 = rig.robot.velocity.0;
+    let mut prev = v0;
+    for _ in 0..150 {
+        rig.tick(&mut exec, false);
+        let v = rig.robot.velocity.0;
+        assert!(prev - v <= 0.02 + 0.002, "decel within limits: {prev} -> {v}");
+        prev = v;
+    }
+    assert!(rig.fw.watchdog().has(Fault::TrackTimeout));
+    assert_eq!(rig.robot.velocity, (0.0, 0.0));
+}
+
+#[test]
+fn forged_replayed_and_foreign_datagrams_are_dropped() {
+    let mut rig = Rig::new(fast());
+    let mut exec = Scripted {
+        delay_us: 1000,
+        result: None,
+    };
+    rig.tick(&mut exec, true);
+    let mut forger = Sender::new(Key::new(&[9u8; 32]).unwrap(), 100);
+    let m = TrackMsg::new(Pose2::default(), Some(1));
+    let n = forger.tracks(&m, WALL0, &mut rig.buf).unwrap();
+    rig.udp.inject(&rig.buf[..n], SRC.parse().unwrap());
+    let mut honest = Sender::new(key(), 50);
+    let n = honest.tracks(&m, WALL0 + 10_000, &mut rig.buf).unwrap();
+    rig.udp.inject(&rig.buf[..n], SRC.parse().unwrap());
+    rig.udp.inject(&rig.buf[..n], SRC.parse().unwrap()); // replay
+    rig.udp.inject(&rig.buf[..n], "10.6.6.6:5000".parse().unwrap()); // foreign source
+    rig.udp.inject(&[0xff; 7], SRC.parse().unwrap()); // garbage
+    rig.tick(&mut exec, false);
+    let c = rig.fw.receiver().counters;
+    assert_eq!((c.bad_mac, c.replayed, c.source, c.malformed), (1, 1, 1, 1));
+    assert_eq!(c.tracks, 2);
+}
+
+#[test]
+fn udp_drain_is_bounded_per_tick() {
+    let mut p = fast();
+    p.max_datagrams_per_tick = 4;
+    let mut rig = Rig::new(p);
+    let mut exec = Scripted {
+        delay_us: 1000,
+        result: None,
+    };
+    for _ in 0..10 {
+        rig.udp.inject(&[0u8; 3], SRC.parse().unwrap());
+    }
+    rig.tick(&mut exec, false);
+    assert_eq!(rig.udp.inbox.len(), 6);
+    assert_eq!(rig.fw.counters.udp_bound_hits, 1);
+}
+
+#[test]
+fn robot_faults_zero_the_command() {
+    let mut rig = Rig::new(fast());
+    let mut exec = Scripted {
+        delay_us: 1000,
+        result: None,
+    };
+    for _ in 0..60 {
+        rig.tick(&mut exec, true);
+    }
+    assert!(rig.robot.velocity.0 > 0.5);
+    rig.robot.mode = 3; // RC takes over
+    for _ in 0..6 {
+        rig.tick(&mut exec, true);
+    }
+    assert_eq!(rig.fw.driver().state(), ControlState::RcMode);
+    assert!(rig.fw.watchdog().has(Fault::RcMode));
+    let sent = rig.robot.commands;
+    rig.robot.mode = 1;
+    rig.robot.vehicle = 1; // e-stop
+    for _ in 0..6 {
+        rig.tick(&mut exec, true);
+    }
+    assert_eq!(rig.fw.driver().state(), ControlState::EStop);
+    assert!(rig.robot.commands > sent, "0x111 keeps flowing (zero)");
+    // Reboot: back to standby, re-enabled automatically.
+    rig.robot.vehicle = 0;
+    rig.robot.reboot();
+    for _ in 0..150 {
+        rig.tick(&mut exec, true);
+    }
+    assert_eq!(rig.fw.driver().state(), ControlState::InControl);
+    assert!(rig.robot.velocity.0 > 0.5);
+    // Dead bus: no feedback for 200 ms → stop.
+    rig.robot.alive = false;
+    for _ in 0..30 {
+        rig.tick(&mut exec, true);
+    }
+    assert!(rig.fw.watchdog().has(Fault::FeedbackTimeout));
+    assert_eq!(rig.fw.watchdog().last_command(), Command::ZERO);
+}
+
+#[test]
+fn v1_firmware_is_refused() {
+    let mut rig = Rig::new(fast());
+    rig.robot.v1 = true;
+    let mut exec = Scripted {
+        delay_us: 1000,
+        result: None,
+    };
+    for _ in 0..10 {
+        rig.tick(&mut exec, true);
+    }
+    assert!(rig.fw.refused());
+    assert!(rig.fw.watchdog().has(Fault::LegacyFirmware));
+    assert!(!rig.fw.healthy());
+}
+
+#[test]
+fn telemetry_of_a_real_plan_fits_and_round_trips() {
+    let mut planner = Planner::new(PlannerConfig::default()).unwrap();
+    let mut req = PlanRequest::new();
+    req.target_id = Some(1);
+    req.n_people = MAX_PEOPLE;
+    for (i, p) in req.people.iter_mut().enumerate() {
+        *p = adap_rpf::PersonObs::new(i as u32, 1.0 + i as f32 * 0.3, (i % 5) as f32 - 2.0);
+    }
+    let out = planner.update(&req.observation());
+    let mut t = TelemetryMsg::default();
+    planning_telemetry(&planner, &req, &out, 1234, &mut t);
+    assert_eq!(t.people.len(), MAX_PEOPLE - 1);
+    let mut buf = [0u8; MAX_DATAGRAM];
+    let n = adap_rpf::wire::packet::emit(
+        &mut buf,
+        &key(),
+        adap_rpf::wire::Kind::Telemetry,
+        1,
+        0,
+        |b| t.emit(b),
+    )
+    .unwrap();
+    let p = Packet::new_checked(&buf[..n]).unwrap();
+    assert_eq!(TelemetryMsg::parse(p.body()).unwrap(), t);
+}
