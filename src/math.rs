@@ -32,6 +32,19 @@ pub fn small_sin_cos(a: f32) -> (f32, f32) {
     (s, c)
 }
 
+/// √x for finite x ≥ 0 without a library call, so that loops over samples vectorise:
+/// the classic bit-level reciprocal-square-root estimate refined by three Newton steps
+/// (relative error below 1e-6 for normal inputs; exactly 0 for 0).
+#[inline(always)]
+pub fn sqrt_fast(x: f32) -> f32 {
+    let y = f32::from_bits(0x5f37_59df_u32.wrapping_sub(x.to_bits() >> 1));
+    let h = 0.5 * x;
+    let y = y * (1.5 - h * y * y);
+    let y = y * (1.5 - h * y * y);
+    let y = y * (1.5 - h * y * y);
+    x * y
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -54,6 +67,17 @@ mod tests {
             let (s, c) = small_sin_cos(a);
             assert!((s - libm::sinf(a)).abs() < 1e-6);
             assert!((c - libm::cosf(a)).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn sqrt_fast_accuracy() {
+        assert_eq!(sqrt_fast(0.0), 0.0);
+        let mut x = 1e-6f32;
+        while x < 1e6 {
+            let e = (sqrt_fast(x) - libm::sqrtf(x)).abs() / libm::sqrtf(x);
+            assert!(e < 1e-6, "{x}: {e}");
+            x *= 1.37;
         }
     }
 

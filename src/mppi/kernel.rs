@@ -1,4 +1,9 @@
 //! The fused rollout-and-cost kernel: one pass per horizon step over all samples.
+//!
+//! Samples are stored in chunks of [`LANES`] (`[[f32; LANES]; MAX_SAMPLES / LANES]`) and every
+//! inner loop runs over one chunk's lanes, so the compiler emits SIMD code without relying
+//! on floating-point reassociation; the sums are therefore bit-identical on every machine.
+//! The sample count is rounded up to a whole chunk.
 
 use super::model::{control_cost, effort, encroachment, goal_cost, unicycle_step};
 use super::noise::BANK_LEN;
@@ -7,14 +12,20 @@ use crate::capacity::{MAX_HORIZON, MAX_PEOPLE, MAX_SAMPLES};
 use crate::config::PlannerConfig;
 use crate::types::{Pose2, Vec2};
 
-/// Lanes of the manual reductions (fixed, so sums are bit-identical on every machine).
-const LANES: usize = 8;
+/// SIMD lanes of one chunk of samples.
+pub const LANES: usize = 8;
+/// Chunks at full capacity.
+pub const CHUNKS: usize = MAX_SAMPLES / LANES;
+const _: () = assert!(MAX_SAMPLES % LANES == 0);
+
+type Lane = [f32; LANES];
+const ZERO: Lane = [0.0; LANES];
 
 /// Parameters of one solve, read once from the configuration.
 #[derive(Debug, Clone, Copy)]
 pub struct Params {
-    /// Samples K.
-    pub samples: usize,
+    /// Chunks of samples (K rounded up to a multiple of [`LANES`]).
+    pub chunks: usize,
     /// Steps N.
     pub steps: usize,
     /// Step, s.
@@ -39,7 +50,7 @@ impl Params {
         let m = &cfg.mppi;
         let l = &cfg.limits;
         Self {
-            samples,
+            chunks: samples.div_ceil(LANES).clamp(1, CHUNKS),
             steps,
             dt: cfg.dt,
             lambda: m.lambda,
@@ -50,44 +61,71 @@ impl Params {
             w_u: m.w_u,
         }
     }
+
+    /// Samples actually rolled out.
+    pub fn samples(&self) -> usize {
+        self.chunks * LANES
+    }
+
+    /// The applied control of a sample: nominal + σ·ε·mask, clamped to the limits.
+    #[inline(always)]
+    fn control(&self, u: (f32, f32), e: (f32, f32), mask: f32) -> (f32, f32) {
+        let (vmin, vmax, wmin, wmax) = self.limits;
+        (
+            (u.0 + self.std.0 * e.0 * mask).max(vmin).min(vmax),
+            (u.1 + self.std.1 * e.1 * mask).max(wmin).min(wmax),
+        )
+    }
 }
 
-/// Per-sample scratch arrays (structure of arrays).
+/// Per-sample scratch arrays (structure of arrays, in chunks of [`LANES`]).
 #[derive(Clone)]
 pub struct Scratch {
-    x: [f32; MAX_SAMPLES],
-    y: [f32; MAX_SAMPLES],
-    c: [f32; MAX_SAMPLES],
-    s: [f32; MAX_SAMPLES],
+    x: [Lane; CHUNKS],
+    y: [Lane; CHUNKS],
+    c: [Lane; CHUNKS],
+    s: [Lane; CHUNKS],
     /// Total cost S_k of each sample.
-    pub cost: [f32; MAX_SAMPLES],
+    pub cost: [Lane; CHUNKS],
     /// Softmax weight of each sample.
-    pub weight: [f32; MAX_SAMPLES],
-    /// 0 for the noise-free nominal sample 0, 1 for the others.
-    mask: [f32; MAX_SAMPLES],
+    pub weight: [Lane; CHUNKS],
+}
+
+/// 0 for the noise-free nominal sample (sample 0), 1 for every other.
+#[inline(always)]
+fn mask(ch: usize, l: usize) -> f32 {
+    if ch == 0 && l == 0 {
+        0.0
+    } else {
+        1.0
+    }
+}
+
+/// A window of [`LANES`] noise values of the bank.
+#[inline(always)]
+fn lane_of(bank: &[f32; BANK_LEN], at: usize) -> Lane {
+    let mut out = ZERO;
+    out.copy_from_slice(&bank[at..at + LANES]);
+    out
 }
 
 impl Scratch {
     /// Zeroed scratch.
     pub const fn new() -> Self {
-        let mut mask = [1.0; MAX_SAMPLES];
-        mask[0] = 0.0;
         Self {
-            x: [0.0; MAX_SAMPLES],
-            y: [0.0; MAX_SAMPLES],
-            c: [0.0; MAX_SAMPLES],
-            s: [0.0; MAX_SAMPLES],
-            cost: [0.0; MAX_SAMPLES],
-            weight: [0.0; MAX_SAMPLES],
-            mask,
+            x: [ZERO; CHUNKS],
+            y: [ZERO; CHUNKS],
+            c: [ZERO; CHUNKS],
+            s: [ZERO; CHUNKS],
+            cost: [ZERO; CHUNKS],
+            weight: [ZERO; CHUNKS],
         }
     }
 
     /// Rolls out every sample and accumulates its cost (paper Eq. 12: Σ_k w_goal·J_goal +
-    /// w_enc·J_enc + w_u·J_u, plus the MPPI control cost). Keep-outs that no sample can reach
-    /// at a step (farther than the top speed allows, plus their radius) are skipped: exact
-    /// pruning. Returns the number of (keep-out, step) pairs evaluated.
-    #[allow(clippy::too_many_arguments)]
+    /// w_enc·J_enc + w_u·J_u, plus the MPPI control cost). Keep-outs farther than their
+    /// radius from the box around all samples at a step are skipped: exact pruning, their
+    /// term is zero for every sample. Returns the number of (keep-out, step) pairs evaluated.
     pub fn rollout(
         &mut self,
         p: &Params,
@@ -99,62 +137,79 @@ impl Scratch {
         bank: &[f32; BANK_LEN],
         offsets: &[(usize, usize); MAX_HORIZON],
     ) -> u32 {
-        let n = p.samples;
+        let nch = p.chunks;
         let (c0, s0) = (libm::cosf(start.theta), libm::sinf(start.theta));
-        self.x[..n].fill(start.x);
-        self.y[..n].fill(start.y);
-        self.c[..n].fill(c0);
-        self.s[..n].fill(s0);
-        self.cost[..n].fill(0.0);
-        let reach_per_step = p.limits.0.abs().max(p.limits.1.abs()) * p.dt;
-        let (vmin, vmax, wmin, wmax) = p.limits;
+        self.x[..nch].fill([start.x; LANES]);
+        self.y[..nch].fill([start.y; LANES]);
+        self.c[..nch].fill([c0; LANES]);
+        self.s[..nch].fill([s0; LANES]);
+        self.cost[..nch].fill(ZERO);
         let mut pairs = 0u32;
         let mut act: [(f32, f32, f32, f32); MAX_PEOPLE + 1] =
             [(0.0, 0.0, 0.0, 0.0); MAX_PEOPLE + 1];
 
         for t in 0..p.steps {
             let (ov, ow) = offsets[t];
-            let ev = &bank[ov..ov + n];
-            let ew = &bank[ow..ow + n];
-            let (uv, uw) = (u_v[t], u_w[t]);
+            let u = (u_v[t], u_w[t]);
             let g = goals[t];
-            let (xs, ys, cs, ss, cost, mask) = (
-                &mut self.x[..n],
-                &mut self.y[..n],
-                &mut self.c[..n],
-                &mut self.s[..n],
-                &mut self.cost[..n],
-                &self.mask[..n],
-            );
-            for k in 0..n {
-                let v = (uv + p.std.0 * ev[k] * mask[k]).max(vmin).min(vmax);
-                let w = (uw + p.std.1 * ew[k] * mask[k]).max(wmin).min(wmax);
-                let (nx, ny, nc, ns) = unicycle_step(xs[k], ys[k], cs[k], ss[k], v, w, p.dt);
-                xs[k] = nx;
-                ys[k] = ny;
-                cs[k] = nc;
-                ss[k] = ns;
-                cost[k] += p.w_goal * goal_cost(nx - g.x, ny - g.y)
-                    + p.w_u * effort(v, w)
-                    + control_cost(p.lambda, (uv, uw), (v - uv, w - uw), p.inv_var);
+            let mut lo_x = [f32::INFINITY; LANES];
+            let mut lo_y = [f32::INFINITY; LANES];
+            let mut hi_x = [f32::NEG_INFINITY; LANES];
+            let mut hi_y = [f32::NEG_INFINITY; LANES];
+            for ch in 0..nch {
+                let ev = lane_of(bank, ov + ch * LANES);
+                let ew = lane_of(bank, ow + ch * LANES);
+                let (xs, ys, cs, ss, cost) = (
+                    &mut self.x[ch],
+                    &mut self.y[ch],
+                    &mut self.c[ch],
+                    &mut self.s[ch],
+                    &mut self.cost[ch],
+                );
+                for l in 0..LANES {
+                    let (v, w) = p.control(u, (ev[l], ew[l]), mask(ch, l));
+                    let (nx, ny, nc, ns) = unicycle_step(xs[l], ys[l], cs[l], ss[l], v, w, p.dt);
+                    xs[l] = nx;
+                    ys[l] = ny;
+                    cs[l] = nc;
+                    ss[l] = ns;
+                    cost[l] += p.w_goal * goal_cost(nx - g.x, ny - g.y)
+                        + p.w_u * effort(v, w)
+                        + control_cost(p.lambda, u, (v - u.0, w - u.1), p.inv_var);
+                    lo_x[l] = lo_x[l].min(nx);
+                    lo_y[l] = lo_y[l].min(ny);
+                    hi_x[l] = hi_x[l].max(nx);
+                    hi_y[l] = hi_y[l].max(ny);
+                }
             }
-            // Keep-outs this step, pruned to those some sample can reach.
-            let reach = reach_per_step * (t + 1) as f32;
+            let fold_min = |a: &Lane| a.iter().fold(f32::INFINITY, |m, &b| m.min(b));
+            let fold_max = |a: &Lane| a.iter().fold(f32::NEG_INFINITY, |m, &b| m.max(b));
+            let (bx0, bx1, by0, by1) = (
+                fold_min(&lo_x),
+                fold_max(&hi_x),
+                fold_min(&lo_y),
+                fold_max(&hi_y),
+            );
+
+            // Keep-outs this step that reach the samples' bounding box.
             let mut na = 0;
             for ko in keepouts {
                 let q = ko.path[t + 1];
-                let lim = reach + ko.radius;
-                let d = goal_cost(q.x - start.x, q.y - start.y);
-                if ko.weight > 0.0 && ko.radius > 0.0 && d < lim * lim && na < act.len() {
-                    act[na] = (q.x, q.y, ko.radius * ko.radius, ko.weight);
+                let dx = (bx0 - q.x).max(q.x - bx1).max(0.0);
+                let dy = (by0 - q.y).max(q.y - by1).max(0.0);
+                let r2 = ko.radius * ko.radius;
+                if ko.weight > 0.0 && r2 > 0.0 && goal_cost(dx, dy) < r2 && na < act.len() {
+                    act[na] = (q.x, q.y, r2, ko.weight);
                     na += 1;
                 }
             }
             pairs += na as u32;
             for &(qx, qy, r2, wgt) in &act[..na] {
-                for k in 0..n {
-                    let d2 = goal_cost(xs[k] - qx, ys[k] - qy);
-                    cost[k] += wgt * encroachment(d2, r2);
+                for ch in 0..nch {
+                    let (xs, ys, cost) = (&self.x[ch], &self.y[ch], &mut self.cost[ch]);
+                    for l in 0..LANES {
+                        cost[l] += wgt * encroachment(goal_cost(xs[l] - qx, ys[l] - qy), r2);
+                    }
                 }
             }
         }
@@ -162,39 +217,43 @@ impl Scratch {
     }
 
     /// Softmax weights w_k ∝ exp(−(S_k − min S)/λ), normalised. Non-finite costs get weight
-    /// zero. Returns (min S, effective sample size).
-    pub fn softmax(&mut self, n: usize, lambda: f32) -> (f32, f32) {
+    /// zero. Returns (min S, effective sample size 1/Σw²).
+    pub fn softmax(&mut self, p: &Params) -> (f32, f32) {
+        let nch = p.chunks;
         let mut min = f32::INFINITY;
-        for &c in &self.cost[..n] {
-            if c < min {
-                min = c;
+        for c in self.cost[..nch].iter().flatten() {
+            if *c < min {
+                min = *c;
             }
         }
         if !min.is_finite() {
             // Every sample non-finite: all weight on the nominal sample.
-            self.weight[..n].fill(0.0);
-            self.weight[0] = 1.0;
+            self.weight[..nch].fill(ZERO);
+            self.weight[0][0] = 1.0;
             return (min, 1.0);
         }
-        let inv = 1.0 / lambda;
-        let mut acc = [0.0f32; LANES];
-        for (i, (w, &c)) in self.weight[..n].iter_mut().zip(&self.cost[..n]).enumerate() {
-            *w = if c.is_finite() {
-                libm::expf(-(c - min) * inv)
-            } else {
-                0.0
-            };
-            acc[i % LANES] += *w;
+        let inv = 1.0 / p.lambda;
+        let mut acc = ZERO;
+        for (wc, cc) in self.weight[..nch].iter_mut().zip(&self.cost[..nch]) {
+            for l in 0..LANES {
+                let c = cc[l];
+                wc[l] = if c.is_finite() {
+                    libm::expf(-(c - min) * inv)
+                } else {
+                    0.0
+                };
+                acc[l] += wc[l];
+            }
         }
-        let sum: f32 = acc.iter().sum();
-        let norm = 1.0 / sum; // sum ≥ 1: the minimum has weight exp(0)
-        let mut sq = [0.0f32; LANES];
-        for (i, w) in self.weight[..n].iter_mut().enumerate() {
-            *w *= norm;
-            sq[i % LANES] += *w * *w;
+        let norm = 1.0 / acc.iter().sum::<f32>(); // ≥ 1 in the sum: the minimum has weight 1
+        let mut sq = ZERO;
+        for wc in self.weight[..nch].iter_mut() {
+            for l in 0..LANES {
+                wc[l] *= norm;
+                sq[l] += wc[l] * wc[l];
+            }
         }
-        let ess = 1.0 / sq.iter().sum::<f32>();
-        (min, ess)
+        (min, 1.0 / sq.iter().sum::<f32>())
     }
 
     /// U_t += Σ_k w_k ε_k,t with ε the perturbation actually applied after clamping.
@@ -206,35 +265,23 @@ impl Scratch {
         bank: &[f32; BANK_LEN],
         offsets: &[(usize, usize); MAX_HORIZON],
     ) {
-        let n = p.samples;
-        let (vmin, vmax, wmin, wmax) = p.limits;
         for t in 0..p.steps {
             let (ov, ow) = offsets[t];
-            let ev = &bank[ov..ov + n];
-            let ew = &bank[ow..ow + n];
-            let (uv, uw) = (u_v[t], u_w[t]);
-            let mut av = [0.0f32; LANES];
-            let mut aw = [0.0f32; LANES];
-            let wts = &self.weight[..n];
-            let mask = &self.mask[..n];
-            let chunks = n / LANES;
-            for ch in 0..chunks {
+            let u = (u_v[t], u_w[t]);
+            let mut av = ZERO;
+            let mut aw = ZERO;
+            for ch in 0..p.chunks {
+                let ev = lane_of(bank, ov + ch * LANES);
+                let ew = lane_of(bank, ow + ch * LANES);
+                let wts = &self.weight[ch];
                 for l in 0..LANES {
-                    let k = ch * LANES + l;
-                    let v = (uv + p.std.0 * ev[k] * mask[k]).max(vmin).min(vmax);
-                    let w = (uw + p.std.1 * ew[k] * mask[k]).max(wmin).min(wmax);
-                    av[l] += wts[k] * (v - uv);
-                    aw[l] += wts[k] * (w - uw);
+                    let (v, w) = p.control(u, (ev[l], ew[l]), mask(ch, l));
+                    av[l] += wts[l] * (v - u.0);
+                    aw[l] += wts[l] * (w - u.1);
                 }
             }
-            for k in chunks * LANES..n {
-                let v = (uv + p.std.0 * ev[k] * mask[k]).max(vmin).min(vmax);
-                let w = (uw + p.std.1 * ew[k] * mask[k]).max(wmin).min(wmax);
-                av[0] += wts[k] * (v - uv);
-                aw[0] += wts[k] * (w - uw);
-            }
-            u_v[t] = uv + av.iter().sum::<f32>();
-            u_w[t] = uw + aw.iter().sum::<f32>();
+            u_v[t] = u.0 + av.iter().sum::<f32>();
+            u_w[t] = u.1 + aw.iter().sum::<f32>();
         }
     }
 }

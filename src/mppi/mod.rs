@@ -138,7 +138,7 @@ impl Mppi {
         let pruned = self.scratch.rollout(
             &params, start, goals, keepouts, &self.u_v, &self.u_w, &self.bank, &offsets,
         );
-        let (min_cost, ess) = self.scratch.softmax(k, params.lambda);
+        let (min_cost, ess) = self.scratch.softmax(&params);
         self.scratch
             .update(&params, &mut self.u_v, &mut self.u_w, &self.bank, &offsets);
         for t in 0..steps {
@@ -147,7 +147,7 @@ impl Mppi {
         }
         let optimal_cost = self.rollout_optimal(&params, start, goals, keepouts);
         self.stats = MppiStats {
-            samples: k as u32,
+            samples: params.samples() as u32,
             steps: steps as u32,
             keepouts: keepouts.len() as u32,
             keepout_steps: pruned,

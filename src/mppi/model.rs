@@ -3,7 +3,7 @@
 //! Each function is one paper equation (numbers as in the paper's PDF); the fused rollout
 //! kernel in [`super::kernel`] calls exactly these, inlined, so there is one definition.
 
-use crate::math::small_sin_cos;
+use crate::math::{small_sin_cos, sqrt_fast};
 
 /// One forward-Euler step of the differential-drive model (paper Eq. 11):
 /// x += v·cos θ·dt, y += v·sin θ·dt, θ += ω·dt. The heading is carried as (cos θ, sin θ)
@@ -38,10 +38,11 @@ pub fn encroachment(d2: f32, d_safe2: f32) -> f32 {
     (d_safe2 - d2).max(0.0)
 }
 
-/// Control-effort cost (paper Eq. 15): |u_k|₂ = √(v² + ω²) (a norm, not squared).
+/// Control-effort cost (paper Eq. 15): |u_k|₂ = √(v² + ω²) (a norm, not squared; the
+/// square root is [`sqrt_fast`], which vectorises).
 #[inline(always)]
 pub fn effort(v: f32, omega: f32) -> f32 {
-    libm::sqrtf(v * v + omega * omega)
+    sqrt_fast(v * v + omega * omega)
 }
 
 /// The MPPI importance-sampling control cost of one step (Williams et al. 2017):

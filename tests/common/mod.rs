@@ -1,0 +1,113 @@
+//! A deterministic moving crowd for tests and benchmarks: the target walks a gentle curve,
+//! pedestrians cross the scene on straight lines, and the robot integrates the planner's
+//! commands (closed loop), so every cycle sees a realistic, changing scene.
+#![allow(dead_code)]
+
+use adap_rpf::{Command, Instant, Observation, PersonObs, Pose2};
+
+/// Id of the target in every scene.
+pub const TARGET: u32 = 1000;
+
+/// A closed-loop scene.
+pub struct Crowd {
+    /// Pedestrians: position and velocity.
+    pub peds: Vec<([f32; 2], [f32; 2])>,
+    /// Target position.
+    pub target: [f32; 2],
+    /// Robot pose.
+    pub robot: Pose2,
+    /// Step counter.
+    pub step: i64,
+    /// Observation buffer (owned here, lent to the planner).
+    pub obs: Vec<PersonObs>,
+}
+
+fn lcg(s: &mut u64) -> f32 {
+    *s = s
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    ((*s >> 40) as f32) / (1u64 << 24) as f32
+}
+
+impl Crowd {
+    /// `n` pedestrians around a target starting at (8, 15), robot 1.5 m behind it.
+    pub fn new(n: usize, seed: u64) -> Self {
+        let mut s = seed.wrapping_add(0x9e37_79b9);
+        let peds = (0..n)
+            .map(|_| {
+                let p = [8.0 + 14.0 * lcg(&mut s), 11.0 + 8.0 * lcg(&mut s)];
+                let a = 6.283 * lcg(&mut s);
+                let sp = 0.4 + 0.9 * lcg(&mut s);
+                (p, [sp * a.cos(), sp * a.sin()])
+            })
+            .collect();
+        let mut c = Self {
+            peds,
+            target: [8.0, 15.0],
+            robot: Pose2::new(6.5, 15.0, 0.0),
+            step: 0,
+            obs: Vec::with_capacity(n + 1),
+        };
+        c.fill_obs();
+        c
+    }
+
+    fn fill_obs(&mut self) {
+        self.obs.clear();
+        self.obs
+            .push(PersonObs::new(TARGET, self.target[0], self.target[1]));
+        for (i, (p, _)) in self.peds.iter().enumerate() {
+            self.obs.push(PersonObs::new(i as u32, p[0], p[1]));
+        }
+    }
+
+    /// The observation of the current step (no allocation).
+    pub fn observation(&self) -> Observation<'_> {
+        Observation {
+            time: Instant::from_millis(self.step * 100),
+            robot: self.robot,
+            target_id: Some(TARGET),
+            people: &self.obs,
+            map: None,
+        }
+    }
+
+    /// Advances 0.1 s with the robot executing `cmd` (no allocation).
+    pub fn advance(&mut self, cmd: Command) {
+        let dt = 0.1;
+        let t = self.step as f32 * dt;
+        self.target[0] += 1.0 * dt;
+        self.target[1] += 0.4 * (0.3 * t).cos() * dt;
+        if self.target[0] > 24.0 {
+            self.target[0] = 8.0;
+        }
+        for (p, v) in self.peds.iter_mut() {
+            p[0] += v[0] * dt;
+            p[1] += v[1] * dt;
+            if p[0] < 6.0 || p[0] > 26.0 {
+                v[0] = -v[0];
+            }
+            if p[1] < 9.0 || p[1] > 21.0 {
+                v[1] = -v[1];
+            }
+        }
+        let r = &mut self.robot;
+        r.x += cmd.v * r.theta.cos() * dt;
+        r.y += cmd.v * r.theta.sin() * dt;
+        r.theta += cmd.omega * dt;
+        // Keep the robot near the target so the scene stays a following scene.
+        let dx = self.target[0] - r.x;
+        let dy = self.target[1] - r.y;
+        if dx * dx + dy * dy > 36.0 {
+            r.x = self.target[0] - 1.5;
+            r.y = self.target[1];
+        }
+        self.step += 1;
+        for (o, (p, _)) in self.obs.iter_mut().skip(1).zip(self.peds.iter()) {
+            o.x = p[0];
+            o.y = p[1];
+        }
+        self.obs[0].x = self.target[0];
+        self.obs[0].y = self.target[1];
+    }
+}
