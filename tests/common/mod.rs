@@ -36,7 +36,7 @@ impl Crowd {
         let peds = (0..n)
             .map(|_| {
                 let p = [8.0 + 14.0 * lcg(&mut s), 11.0 + 8.0 * lcg(&mut s)];
-                let a = 6.283 * lcg(&mut s);
+                let a = std::f32::consts::TAU * lcg(&mut s);
                 let sp = 0.4 + 0.9 * lcg(&mut s);
                 (p, [sp * a.cos(), sp * a.sin()])
             })
