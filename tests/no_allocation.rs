@@ -1,0 +1,115 @@
+//! Proof that the planning cycle never touches the heap after start-up.
+//!
+//! A per-thread counting global allocator (process-wide counters would pick up the test
+//! harness's own allocations) is armed around ≥1000 real planning cycles of a moving crowd
+//! at full people capacity.
+
+mod common;
+
+use adap_rpf::capacity::MAX_PEOPLE;
+use adap_rpf::{Planner, PlannerConfig};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+    static FREES: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count(c: &'static std::thread::LocalKey<Cell<u64>>) {
+    let armed = ARMED.try_with(|a| a.get()).unwrap_or(false);
+    if armed {
+        let _ = c.try_with(|n| n.set(n.get() + 1));
+    }
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count(&ALLOCS);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        count(&FREES);
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count(&ALLOCS);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Runs `f` with the counter armed; returns (allocations, deallocations) on this thread.
+fn counted<R>(f: impl FnOnce() -> R) -> (R, u64, u64) {
+    ALLOCS.with(|n| n.set(0));
+    FREES.with(|n| n.set(0));
+    ARMED.with(|a| a.set(true));
+    let r = f();
+    ARMED.with(|a| a.set(false));
+    (r, ALLOCS.with(|n| n.get()), FREES.with(|n| n.get()))
+}
+
+fn run_cycles(cfg: PlannerConfig, cycles: usize, seed: u64) -> (u64, u64, usize) {
+    let mut planner = Box::new(Planner::new(cfg).expect("valid config"));
+    let mut crowd = common::Crowd::new(MAX_PEOPLE - 1, seed); // + the target = full capacity
+    assert_eq!(crowd.obs.len(), MAX_PEOPLE);
+    // Warm-up outside the counted region is not needed: the planner allocates nothing.
+    let (following, a, f) = counted(|| {
+        let mut following = 0;
+        for _ in 0..cycles {
+            let out = planner.update(&crowd.observation());
+            if out.status == adap_rpf::Status::Following {
+                following += 1;
+            }
+            crowd.advance(out.command);
+        }
+        following
+    });
+    (a, f, following)
+}
+
+#[test]
+fn counter_detects_allocations() {
+    let (_, a, f) = counted(|| drop(std::hint::black_box(vec![1u8; 64])));
+    assert!(
+        a >= 1 && f >= 1,
+        "the counting allocator must see a Vec: {a} {f}"
+    );
+}
+
+#[test]
+fn no_allocation_in_control_loop() {
+    let (a, f, following) = run_cycles(PlannerConfig::default(), 1000, 3);
+    println!(
+        "1000 cycles, {} people: {a} allocations, {f} deallocations, {following} following",
+        MAX_PEOPLE
+    );
+    assert_eq!(a, 0, "allocations during the control loop");
+    assert_eq!(f, 0, "deallocations during the control loop");
+    assert!(
+        following > 500,
+        "the scene must exercise the full pipeline ({following} following cycles)"
+    );
+}
+
+#[test]
+fn no_allocation_in_ablation_variants() {
+    for (adaptive, ps, pm) in [
+        (false, true, true),
+        (true, false, false),
+        (true, true, false),
+        (true, false, true),
+    ] {
+        let mut cfg = PlannerConfig::default();
+        cfg.ablation.adaptive_sampling = adaptive;
+        cfg.ablation.predict_in_sampling = ps;
+        cfg.ablation.predict_in_mppi = pm;
+        let (a, f, _) = run_cycles(cfg, 200, 5);
+        assert_eq!((a, f), (0, 0), "ablation {adaptive} {ps} {pm}");
+    }
+}
