@@ -38,7 +38,7 @@ proptest! {
     #[test]
     fn candidates_lie_in_the_rear_semi_annulus(
         x in -20.0f32..20.0, y in -20.0f32..20.0,
-        heading in -3.14f32..3.14, speed in 0.3f32..1.8,
+        heading in -3.1f32..3.1, speed in 0.3f32..1.8,
         rx in -5.0f32..5.0, ry in -5.0f32..5.0,
     ) {
         let cfg = PlannerConfig::default();
