@@ -27,9 +27,16 @@ fn worst_case_cycle_fits_the_control_period() {
     times.sort_by(|a, b| a.total_cmp(b));
     let median = times[times.len() / 2];
     let max = times[times.len() - 1];
-    println!("TIMING planner cycles={cycles} median_ms={median:.3} max_ms={max:.3} (debug={})", cfg!(debug_assertions));
+    println!(
+        "TIMING planner cycles={cycles} median_ms={median:.3} max_ms={max:.3} (debug={})",
+        cfg!(debug_assertions)
+    );
     // Debug builds are ~90x slower; the budget applies to the release build.
-    let budget_ms = if cfg!(debug_assertions) { 10_000.0 } else { 100.0 };
+    let budget_ms = if cfg!(debug_assertions) {
+        10_000.0
+    } else {
+        100.0
+    };
     assert!(median < budget_ms, "median {median} ms");
     assert!(max < budget_ms, "max {max} ms");
 }
