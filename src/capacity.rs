@@ -19,5 +19,8 @@ pub const NUM_CANDIDATES: usize = 50;
 pub const MAP_SIDE: usize = 64;
 /// Bytes of the local occupancy grid's bitmap (one bit a cell).
 pub const MAP_BYTES: usize = MAP_SIDE * MAP_SIDE / 8;
+/// Most keep-out regions MPPI evaluates: per person an encroachment zone and a collision
+/// zone, plus the target's.
+pub const MAX_KEEPOUTS: usize = 2 * MAX_PEOPLE + 2;
 /// Gaussian values in the MPPI noise bank (plus [`MAX_SAMPLES`] for wrap-free windows).
 pub const NOISE_BANK: usize = 16384;

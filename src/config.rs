@@ -203,6 +203,14 @@ pub struct MppiConfig {
     pub target_clearance: f32,
     /// Weight of the target keep-clear term (same form as encroachment).
     pub w_target: f32,
+    /// Radius of a second, steeper keep-out around every pedestrian (robot body + person +
+    /// margin), m; 0 disables it (the paper has only the encroachment term).
+    pub collision_radius: f32,
+    /// Weight of that collision keep-out (same form as encroachment).
+    pub w_collision: f32,
+    /// Distance from the pose's origin forward to the centre of the robot's footprint, m:
+    /// keep-out distances are measured from there (0 = the origin, as in the paper).
+    pub body_offset: f32,
     /// Seed of the deterministic noise generator.
     pub seed: u64,
 }
@@ -220,6 +228,9 @@ impl Default for MppiConfig {
             d_safe: 1.2,
             target_clearance: 0.8,
             w_target: 4.0,
+            collision_radius: 0.0,
+            w_collision: 0.0,
+            body_offset: 0.0,
             seed: 0x5eed_ada9,
         }
     }
@@ -237,6 +248,11 @@ pub struct Limits {
     pub omega_min: f32,
     /// Highest angular velocity, rad/s (reference π/2).
     pub omega_max: f32,
+    /// Linear acceleration bound of the base, m/s², modelled in the rollouts and applied
+    /// to the output; 0 = unbounded (the paper's MPPI has no acceleration model).
+    pub accel_v: f32,
+    /// Angular acceleration bound, rad/s²; 0 = unbounded.
+    pub accel_omega: f32,
 }
 
 impl Default for Limits {
@@ -246,6 +262,8 @@ impl Default for Limits {
             v_max: 2.0,
             omega_min: -core::f32::consts::FRAC_PI_2,
             omega_max: core::f32::consts::FRAC_PI_2,
+            accel_v: 0.0,
+            accel_omega: 0.0,
         }
     }
 }
@@ -431,12 +449,23 @@ impl PlannerConfig {
         non_negative("mppi.d_safe", m.d_safe)?;
         non_negative("mppi.target_clearance", m.target_clearance)?;
         non_negative("mppi.w_target", m.w_target)?;
+        non_negative("mppi.collision_radius", m.collision_radius)?;
+        non_negative("mppi.w_collision", m.w_collision)?;
+        finite("mppi.body_offset", m.body_offset)?;
+        if m.body_offset.abs() > 2.0 {
+            return Err(ConfigError {
+                field: "mppi.body_offset",
+                problem: Problem::OutOfRange,
+            });
+        }
 
         let l = &self.limits;
         finite("limits.v_min", l.v_min)?;
         finite("limits.v_max", l.v_max)?;
         finite("limits.omega_min", l.omega_min)?;
         finite("limits.omega_max", l.omega_max)?;
+        non_negative("limits.accel_v", l.accel_v)?;
+        non_negative("limits.accel_omega", l.accel_omega)?;
         ordered("limits.v_min", l.v_min, l.v_max)?;
         ordered("limits.omega_min", l.omega_min, l.omega_max)?;
         if l.v_min > 0.0 {

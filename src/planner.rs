@@ -3,7 +3,7 @@
 //! Predict → sample → MPPI, with the ablation switches of the paper's Table II as
 //! configuration. The planner owns all of its storage (no heap) and reads no clock.
 
-use crate::capacity::{MAX_HORIZON, MAX_PEOPLE};
+use crate::capacity::{MAX_HORIZON, MAX_KEEPOUTS};
 use crate::config::{ConfigError, PlannerConfig};
 use crate::mppi::{KeepOut, Mppi, MppiStats};
 use crate::predict::{ConstantVelocity, Predictions, TrackTable, UpdateReport};
@@ -176,6 +176,13 @@ impl Planner {
         &self.tracks
     }
 
+    /// Tells the planner the robot's measured velocity (odometry). With an acceleration
+    /// bound configured, the next cycle's rollouts start from it; without one it is unused.
+    /// Non-finite values are ignored.
+    pub fn set_measured_velocity(&mut self, velocity: Command) {
+        self.mppi.set_current(velocity);
+    }
+
     /// Forgets every track, the following point and the MPPI warm start.
     pub fn reset(&mut self) {
         self.tracks.clear();
@@ -293,13 +300,20 @@ impl Planner {
         self.diag.steps = steps;
 
         // Prediction-aware MPPI (Sec. III-C).
-        let mut keepouts: heapless::Vec<KeepOut<'_>, { MAX_PEOPLE + 1 }> = heapless::Vec::new();
+        let mut keepouts: heapless::Vec<KeepOut<'_>, MAX_KEEPOUTS> = heapless::Vec::new();
         for j in mppi_preds.pedestrians() {
             let _ = keepouts.push(KeepOut {
                 path: &mppi_preds.path[j],
                 radius: cfg.mppi.d_safe,
                 weight: cfg.mppi.w_enc,
             });
+            if cfg.mppi.collision_radius > 0.0 && cfg.mppi.w_collision > 0.0 {
+                let _ = keepouts.push(KeepOut {
+                    path: &mppi_preds.path[j],
+                    radius: cfg.mppi.collision_radius,
+                    weight: cfg.mppi.w_collision,
+                });
+            }
         }
         let _ = keepouts.push(KeepOut {
             path: &mppi_preds.path[target],

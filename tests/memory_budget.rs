@@ -33,7 +33,7 @@ fn expected() -> Vec<(&'static str, usize, usize)> {
         ),
         ("sampler", NUM_CANDIDATES, size_of::<Sampler>()),
         ("noise bank", BANK_LEN, size_of::<[f32; BANK_LEN]>()),
-        ("rollout scratch", 6 * CHUNKS * LANES, size_of::<Scratch>()),
+        ("rollout scratch", 8 * CHUNKS * LANES, size_of::<Scratch>()),
         (
             "nominal controls",
             2 * MAX_HORIZON,
@@ -44,7 +44,7 @@ fn expected() -> Vec<(&'static str, usize, usize)> {
             MAX_HORIZON + 1,
             size_of::<[Pose2; MAX_HORIZON + 1]>(),
         ),
-        ("mppi", BANK_LEN + 6 * MAX_SAMPLES, size_of::<Mppi>()),
+        ("mppi", BANK_LEN + 8 * MAX_SAMPLES, size_of::<Mppi>()),
         (
             "goal trajectory",
             MAX_HORIZON,

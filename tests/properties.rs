@@ -1,5 +1,7 @@
 //! Property tests of the planning core.
 
+mod common;
+
 use adap_rpf::capacity::MAX_HORIZON;
 use adap_rpf::sample::cost::{iou, project_cylinder};
 use adap_rpf::{Instant, Observation, PersonObs, Planner, PlannerConfig, Pose2, Status, Vec2};
@@ -33,7 +35,7 @@ fn walk(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn candidates_lie_in_the_rear_semi_annulus(
@@ -193,4 +195,70 @@ fn seed_changes_the_noise() {
     let a = walk(c1, (3.0, 0.0), (1.0, 0.0), Pose2::default(), &[], 5);
     let b = walk(c2, (3.0, 0.0), (1.0, 0.0), Pose2::default(), &[], 5);
     assert_ne!(a.mppi().u_v, b.mppi().u_v);
+}
+
+/// With an acceleration bound configured, consecutive MPPI outputs never change by more
+/// than accel·dt (the rollouts model the bound, and the output is a convex combination of
+/// bounded first controls).
+#[test]
+fn acceleration_bound_holds_between_cycles() {
+    let mut cfg = PlannerConfig::default();
+    cfg.limits.accel_v = 2.0;
+    cfg.limits.accel_omega = std::f32::consts::PI;
+    cfg.limits.omega_max = 1.5;
+    cfg.limits.omega_min = -1.5;
+    let mut p = Box::new(Planner::new(cfg).unwrap());
+    let mut crowd = common::Crowd::new(10, 4);
+    let mut prev: Option<adap_rpf::Command> = None;
+    let (mut checked, mut max_dv, mut max_dw) = (0, 0.0f32, 0.0f32);
+    for _ in 0..300 {
+        let out = p.update(&crowd.observation());
+        if out.status == Status::Following {
+            if let Some(q) = prev {
+                max_dv = max_dv.max((out.command.v - q.v).abs());
+                max_dw = max_dw.max((out.command.omega - q.omega).abs());
+                checked += 1;
+            }
+            prev = Some(out.command);
+        } else {
+            prev = None;
+        }
+        crowd.advance(out.command);
+    }
+    println!(
+        "{checked} transitions: max |dv| {max_dv:.3} m/s, max |dw| {max_dw:.3} rad/s per step"
+    );
+    assert!(checked > 200);
+    assert!(max_dv <= 0.2 + 1e-4, "{max_dv}");
+    assert!(max_dw <= std::f32::consts::PI * 0.1 + 1e-4, "{max_dw}");
+}
+
+/// The collision keep-out and the footprint offset push the optimal rollout farther from a
+/// pedestrian standing on the path than the encroachment term alone.
+#[test]
+fn collision_keepout_adds_clearance() {
+    let base = PlannerConfig::default();
+    let mut strong = base;
+    strong.mppi.collision_radius = 0.9;
+    strong.mppi.w_collision = 200.0;
+    strong.mppi.body_offset = 0.25;
+    let spot = Vec2::new(4.0, 0.0);
+    let run = |cfg: PlannerConfig| {
+        let p = walk(
+            cfg,
+            (3.0, 0.0),
+            (1.0, 0.0),
+            Pose2::default(),
+            &[PersonObs::new(2, spot.x, spot.y)],
+            10,
+        );
+        p.mppi().optimal[..=cfg.horizon]
+            .iter()
+            .map(|s| (Vec2::new(s.x, s.y) - spot).norm())
+            .fold(f32::MAX, f32::min)
+    };
+    let (a, b) = (run(base), run(strong));
+    println!("closest approach: {a:.2} m encroachment only, {b:.2} m with the collision keep-out");
+    assert!(b >= a, "{b} < {a}");
+    assert!(b > 0.9, "{b}");
 }

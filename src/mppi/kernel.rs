@@ -8,7 +8,7 @@
 use super::model::{control_cost, effort, encroachment, goal_cost, unicycle_step};
 use super::noise::BANK_LEN;
 use super::KeepOut;
-use crate::capacity::{MAX_HORIZON, MAX_PEOPLE, MAX_SAMPLES};
+use crate::capacity::{MAX_HORIZON, MAX_KEEPOUTS, MAX_SAMPLES};
 use crate::config::PlannerConfig;
 use crate::types::{Pose2, Vec2};
 
@@ -42,6 +42,12 @@ pub struct Params {
     pub w_goal: f32,
     /// Effort weight.
     pub w_u: f32,
+    /// Largest change of (v, ω) per step (acceleration × dt; infinite when unbounded).
+    pub max_step_change: (f32, f32),
+    /// Velocity the rollouts start from (the robot's current command).
+    pub current: (f32, f32),
+    /// Footprint-centre offset along the heading, m.
+    pub body_offset: f32,
 }
 
 impl Params {
@@ -59,6 +65,12 @@ impl Params {
             limits: (l.v_min, l.v_max, l.omega_min, l.omega_max),
             w_goal: m.w_goal,
             w_u: m.w_u,
+            max_step_change: (
+                step_change(l.accel_v, cfg.dt),
+                step_change(l.accel_omega, cfg.dt),
+            ),
+            current: (0.0, 0.0),
+            body_offset: m.body_offset,
         }
     }
 
@@ -67,14 +79,27 @@ impl Params {
         self.chunks * LANES
     }
 
-    /// The applied control of a sample: nominal + σ·ε·mask, clamped to the limits.
+    /// The applied control of a sample: nominal + σ·ε·mask, limited to `prev` ± the
+    /// acceleration bound, then clamped to the velocity limits.
     #[inline(always)]
-    fn control(&self, u: (f32, f32), e: (f32, f32), mask: f32) -> (f32, f32) {
+    fn control(&self, u: (f32, f32), e: (f32, f32), mask: f32, prev: (f32, f32)) -> (f32, f32) {
         let (vmin, vmax, wmin, wmax) = self.limits;
+        let (dv, dw) = self.max_step_change;
+        let v = u.0 + self.std.0 * e.0 * mask;
+        let w = u.1 + self.std.1 * e.1 * mask;
         (
-            (u.0 + self.std.0 * e.0 * mask).max(vmin).min(vmax),
-            (u.1 + self.std.1 * e.1 * mask).max(wmin).min(wmax),
+            v.max(prev.0 - dv).min(prev.0 + dv).max(vmin).min(vmax),
+            w.max(prev.1 - dw).min(prev.1 + dw).max(wmin).min(wmax),
         )
+    }
+}
+
+/// acceleration × dt, or infinity for an unbounded (zero) acceleration.
+fn step_change(accel: f32, dt: f32) -> f32 {
+    if accel > 0.0 {
+        accel * dt
+    } else {
+        f32::INFINITY
     }
 }
 
@@ -89,6 +114,9 @@ pub struct Scratch {
     pub cost: [Lane; CHUNKS],
     /// Softmax weight of each sample.
     pub weight: [Lane; CHUNKS],
+    /// Each sample's previous applied (v, ω), for the acceleration bound.
+    vp: [Lane; CHUNKS],
+    wp: [Lane; CHUNKS],
 }
 
 /// 0 for the noise-free nominal sample (sample 0), 1 for every other.
@@ -119,6 +147,8 @@ impl Scratch {
             s: [ZERO; CHUNKS],
             cost: [ZERO; CHUNKS],
             weight: [ZERO; CHUNKS],
+            vp: [ZERO; CHUNKS],
+            wp: [ZERO; CHUNKS],
         }
     }
 
@@ -144,9 +174,11 @@ impl Scratch {
         self.c[..nch].fill([c0; LANES]);
         self.s[..nch].fill([s0; LANES]);
         self.cost[..nch].fill(ZERO);
+        self.vp[..nch].fill([p.current.0; LANES]);
+        self.wp[..nch].fill([p.current.1; LANES]);
+        let off = p.body_offset;
         let mut pairs = 0u32;
-        let mut act: [(f32, f32, f32, f32); MAX_PEOPLE + 1] =
-            [(0.0, 0.0, 0.0, 0.0); MAX_PEOPLE + 1];
+        let mut act: [(f32, f32, f32, f32); MAX_KEEPOUTS] = [(0.0, 0.0, 0.0, 0.0); MAX_KEEPOUTS];
 
         for t in 0..p.steps {
             let (ov, ow) = offsets[t];
@@ -159,15 +191,19 @@ impl Scratch {
             for ch in 0..nch {
                 let ev = lane_of(bank, ov + ch * LANES);
                 let ew = lane_of(bank, ow + ch * LANES);
-                let (xs, ys, cs, ss, cost) = (
+                let (xs, ys, cs, ss, cost, vp, wp) = (
                     &mut self.x[ch],
                     &mut self.y[ch],
                     &mut self.c[ch],
                     &mut self.s[ch],
                     &mut self.cost[ch],
+                    &mut self.vp[ch],
+                    &mut self.wp[ch],
                 );
                 for l in 0..LANES {
-                    let (v, w) = p.control(u, (ev[l], ew[l]), mask(ch, l));
+                    let (v, w) = p.control(u, (ev[l], ew[l]), mask(ch, l), (vp[l], wp[l]));
+                    vp[l] = v;
+                    wp[l] = w;
                     let (nx, ny, nc, ns) = unicycle_step(xs[l], ys[l], cs[l], ss[l], v, w, p.dt);
                     xs[l] = nx;
                     ys[l] = ny;
@@ -184,11 +220,13 @@ impl Scratch {
             }
             let fold_min = |a: &Lane| a.iter().fold(f32::INFINITY, |m, &b| m.min(b));
             let fold_max = |a: &Lane| a.iter().fold(f32::NEG_INFINITY, |m, &b| m.max(b));
+            // The footprint centres lie within |offset| of the positions.
+            let pad = off.abs();
             let (bx0, bx1, by0, by1) = (
-                fold_min(&lo_x),
-                fold_max(&hi_x),
-                fold_min(&lo_y),
-                fold_max(&hi_y),
+                fold_min(&lo_x) - pad,
+                fold_max(&hi_x) + pad,
+                fold_min(&lo_y) - pad,
+                fold_max(&hi_y) + pad,
             );
 
             // Keep-outs this step that reach the samples' bounding box.
@@ -206,9 +244,11 @@ impl Scratch {
             pairs += na as u32;
             for &(qx, qy, r2, wgt) in &act[..na] {
                 for ch in 0..nch {
-                    let (xs, ys, cost) = (&self.x[ch], &self.y[ch], &mut self.cost[ch]);
+                    let (xs, ys, cs, ss) = (&self.x[ch], &self.y[ch], &self.c[ch], &self.s[ch]);
+                    let cost = &mut self.cost[ch];
                     for l in 0..LANES {
-                        cost[l] += wgt * encroachment(goal_cost(xs[l] - qx, ys[l] - qy), r2);
+                        let (bx, by) = (xs[l] + off * cs[l], ys[l] + off * ss[l]);
+                        cost[l] += wgt * encroachment(goal_cost(bx - qx, by - qy), r2);
                     }
                 }
             }
@@ -258,13 +298,15 @@ impl Scratch {
 
     /// U_t += Σ_k w_k ε_k,t with ε the perturbation actually applied after clamping.
     pub fn update(
-        &self,
+        &mut self,
         p: &Params,
         u_v: &mut [f32; MAX_HORIZON],
         u_w: &mut [f32; MAX_HORIZON],
         bank: &[f32; BANK_LEN],
         offsets: &[(usize, usize); MAX_HORIZON],
     ) {
+        self.vp[..p.chunks].fill([p.current.0; LANES]);
+        self.wp[..p.chunks].fill([p.current.1; LANES]);
         for t in 0..p.steps {
             let (ov, ow) = offsets[t];
             let u = (u_v[t], u_w[t]);
@@ -274,8 +316,11 @@ impl Scratch {
                 let ev = lane_of(bank, ov + ch * LANES);
                 let ew = lane_of(bank, ow + ch * LANES);
                 let wts = &self.weight[ch];
+                let (vp, wp) = (&mut self.vp[ch], &mut self.wp[ch]);
                 for l in 0..LANES {
-                    let (v, w) = p.control(u, (ev[l], ew[l]), mask(ch, l));
+                    let (v, w) = p.control(u, (ev[l], ew[l]), mask(ch, l), (vp[l], wp[l]));
+                    vp[l] = v;
+                    wp[l] = w;
                     av[l] += wts[l] * (v - u.0);
                     aw[l] += wts[l] * (w - u.1);
                 }

@@ -8,7 +8,7 @@ pub mod kernel;
 pub mod model;
 pub mod noise;
 
-use crate::capacity::{MAX_HORIZON, MAX_PEOPLE, MAX_SAMPLES};
+use crate::capacity::{MAX_HORIZON, MAX_KEEPOUTS, MAX_SAMPLES};
 use crate::config::PlannerConfig;
 use crate::types::{Command, Pose2, Vec2};
 use noise::{SplitMix64, BANK_LEN};
@@ -59,6 +59,9 @@ pub struct Mppi {
     pub optimal: [Pose2; MAX_HORIZON + 1],
     /// Counters of the last solve.
     pub stats: MppiStats,
+    /// The robot's current (v, ω): the rollouts start from it under an acceleration bound.
+    /// [`Mppi::solve`] sets it to its own output; [`Mppi::set_current`] overrides it.
+    current: Command,
     warm: bool,
 }
 
@@ -83,6 +86,7 @@ impl Mppi {
             scratch: kernel::Scratch::new(),
             optimal: [Pose2::default(); MAX_HORIZON + 1],
             stats: MppiStats::default(),
+            current: Command::ZERO,
             warm: false,
         };
         noise::fill_bank(&mut m.bank, &mut m.rng);
@@ -93,7 +97,16 @@ impl Mppi {
     pub fn reset(&mut self) {
         self.u_v = [0.0; MAX_HORIZON];
         self.u_w = [0.0; MAX_HORIZON];
+        self.current = Command::ZERO;
         self.warm = false;
+    }
+
+    /// Tells the controller the robot's measured velocity (for example from odometry),
+    /// which the next solve starts from when acceleration is bounded.
+    pub fn set_current(&mut self, velocity: Command) {
+        if velocity.v.is_finite() && velocity.omega.is_finite() {
+            self.current = velocity;
+        }
     }
 
     /// Shifts the nominal sequence one step earlier (warm start), repeating the last value.
@@ -127,14 +140,15 @@ impl Mppi {
             self.u_v[t] = self.u_v[t].clamp(l.v_min, l.v_max);
             self.u_w[t] = self.u_w[t].clamp(l.omega_min, l.omega_max);
         }
-        let keepouts = &keepouts[..keepouts.len().min(MAX_PEOPLE + 1)];
+        let keepouts = &keepouts[..keepouts.len().min(MAX_KEEPOUTS)];
 
         let mut offsets = [(0usize, 0usize); MAX_HORIZON];
         for o in offsets.iter_mut().take(steps) {
             let n = noise::BANK_LEN as u32 - MAX_SAMPLES as u32;
             *o = (self.rng.below(n) as usize, self.rng.below(n) as usize);
         }
-        let params = kernel::Params::from_config(cfg, k, steps);
+        let mut params = kernel::Params::from_config(cfg, k, steps);
+        params.current = (self.current.v, self.current.omega);
         let pruned = self.scratch.rollout(
             &params, start, goals, keepouts, &self.u_v, &self.u_w, &self.bank, &offsets,
         );
@@ -155,7 +169,9 @@ impl Mppi {
             optimal_cost,
             effective_samples: ess,
         };
-        Command::new(self.u_v[0], self.u_w[0])
+        let cmd = Command::new(self.u_v[0], self.u_w[0]);
+        self.current = cmd;
+        cmd
     }
 
     /// Rolls the nominal sequence out exactly (libm sin/cos) into [`Self::optimal`] and
@@ -179,9 +195,11 @@ impl Mppi {
             let g = goals[t];
             cost += p.w_goal * model::goal_cost(pose.x - g.x, pose.y - g.y)
                 + p.w_u * model::effort(v, w);
+            let bx = pose.x + p.body_offset * libm::cosf(pose.theta);
+            let by = pose.y + p.body_offset * libm::sinf(pose.theta);
             for ko in keepouts {
                 let c = ko.path[t + 1];
-                let d2 = model::goal_cost(pose.x - c.x, pose.y - c.y);
+                let d2 = model::goal_cost(bx - c.x, by - c.y);
                 cost += ko.weight * model::encroachment(d2, ko.radius * ko.radius);
             }
         }
