@@ -1,0 +1,31 @@
+//! The tracks body decoder: whatever it accepts is finite, in range, within capacity, and
+//! survives a round trip.
+#![no_main]
+
+use adap_rpf::capacity::MAX_PEOPLE;
+use adap_rpf::wire::TrackMsg;
+use adap_rpf::PersonObs;
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(m) = TrackMsg::parse(data) else { return };
+    assert!(m.robot.is_finite());
+    assert!(m.tracks.len() <= MAX_PEOPLE);
+    for t in &m.tracks {
+        assert!(t.x.is_finite() && t.y.is_finite());
+        if let Some(v) = t.velocity {
+            assert!(v[0].is_finite() && v[1].is_finite());
+        }
+        if let Some(c) = t.confidence {
+            assert!((0.0..=1.0).contains(&c));
+        }
+    }
+    let mut out = [PersonObs::new(0, 0.0, 0.0); MAX_PEOPLE];
+    let n = m.people(0.5, &mut out);
+    assert!(n <= m.tracks.len());
+    assert!(out[..n].iter().all(|p| p.x.is_finite() && p.y.is_finite()));
+    let _ = m.target();
+    let mut buf = [0u8; 2048];
+    let len = m.emit(&mut buf).expect("an accepted message re-encodes");
+    assert_eq!(TrackMsg::parse(&buf[..len]).as_ref(), Ok(&m));
+});
