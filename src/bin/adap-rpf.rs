@@ -1,1 +1,455 @@
-fn main() {}
+//! `adap-rpf`: the Scout Mini person-following firmware. People tracks over UDP in, motion
+//! commands over SocketCAN out; a 50 Hz I/O tick, a 10 Hz planning tick with a fixed
+//! release offset, and the watchdog. See `docs/firmware.md`.
+
+use adap_rpf::drive::FrameQueue;
+use adap_rpf::io::can::SocketCanBus;
+use adap_rpf::io::clock::{wall_us, MonoClock};
+use adap_rpf::io::config::{load_key, parse_level, FileConfig};
+use adap_rpf::io::notify::Notifier;
+use adap_rpf::io::plan_thread::ThreadPlanner;
+use adap_rpf::io::udp::UdpTransport;
+use adap_rpf::io::{logger, rt, CanBus, Firmware, SimRobot};
+use adap_rpf::wire::{Key, Kind, MapMsg, Packet, TelemetryMsg, TrackMsg};
+use adap_rpf::{Command, Planner};
+use nix::sys::signal::{SigSet, Signal};
+use nix::sys::signalfd::{SfdFlags, SignalFd};
+use std::io::Read;
+use std::process::ExitCode;
+
+const HELP: &str = "\
+adap-rpf: Adap-RPF person-following firmware for the AgileX Scout Mini
+
+USAGE: adap-rpf [OPTIONS]
+
+OPTIONS:
+  -c, --config PATH      TOML configuration file (default: built-in defaults;
+                         every parameter is documented in deploy/adap-rpf.toml)
+      --can-iface IFACE  SocketCAN interface (overrides can.iface)
+      --listen ADDR      UDP address for track/map datagrams (overrides wire.listen)
+      --allow IP         accept datagrams from IP (repeatable; overrides wire.allow)
+      --key-file PATH    pre-shared key, hex (overrides wire.key_file)
+      --telemetry ADDR   send one telemetry datagram per planning cycle to ADDR
+      --dry-run          no CAN: a simulated Scout Mini answers; commands are logged
+      --rt               real-time set-up: mlockall, SCHED_FIFO, CPU affinity ([rt])
+      --clear-errors     send one clear-error frame (0x441, all) at start-up
+      --log-level LEVEL  error, warn, info, debug or trace (overrides log.level)
+      --run-for SECS     stop after SECS seconds
+      --check-config     validate the configuration and the key, then exit
+      --print-config     print the effective configuration as TOML, then exit
+      --decode PATH      decode one datagram from PATH ('-' = stdin), print it as
+                         JSON (MAC checked when a key is given), then exit
+  -h, --help             this text
+  -V, --version          version
+
+EXIT STATUS: 0 stopped normally, 1 runtime error, 2 bad arguments or configuration,
+             3 the robot runs refused (v1) firmware.
+";
+
+#[derive(Default)]
+struct Args {
+    config: Option<String>,
+    can_iface: Option<String>,
+    listen: Option<String>,
+    allow: Vec<String>,
+    key_file: Option<String>,
+    telemetry: Option<String>,
+    dry_run: bool,
+    rt: bool,
+    clear_errors: bool,
+    log_level: Option<String>,
+    run_for: Option<f64>,
+    check: bool,
+    print: bool,
+    decode: Option<String>,
+}
+
+fn parse_args() -> Result<Option<Args>, String> {
+    use lexopt::prelude::*;
+    let mut a = Args::default();
+    let mut p = lexopt::Parser::from_env();
+    let val = |p: &mut lexopt::Parser, name: &str| -> Result<String, String> {
+        p.value()
+            .map_err(|e| format!("{name}: {e}"))?
+            .into_string()
+            .map_err(|_| format!("{name}: not valid UTF-8"))
+    };
+    while let Some(arg) = p.next().map_err(|e| e.to_string())? {
+        match arg {
+            Short('h') | Long("help") => {
+                print!("{HELP}");
+                return Ok(None);
+            }
+            Short('V') | Long("version") => {
+                println!("adap-rpf {}", env!("CARGO_PKG_VERSION"));
+                return Ok(None);
+            }
+            Short('c') | Long("config") => a.config = Some(val(&mut p, "--config")?),
+            Long("can-iface") => a.can_iface = Some(val(&mut p, "--can-iface")?),
+            Long("listen") => a.listen = Some(val(&mut p, "--listen")?),
+            Long("allow") => a.allow.push(val(&mut p, "--allow")?),
+            Long("key-file") => a.key_file = Some(val(&mut p, "--key-file")?),
+            Long("telemetry") => a.telemetry = Some(val(&mut p, "--telemetry")?),
+            Long("dry-run") => a.dry_run = true,
+            Long("rt") => a.rt = true,
+            Long("clear-errors") => a.clear_errors = true,
+            Long("log-level") => a.log_level = Some(val(&mut p, "--log-level")?),
+            Long("run-for") => {
+                let s = val(&mut p, "--run-for")?;
+                let v: f64 = s
+                    .parse()
+                    .ok()
+                    .filter(|v: &f64| v.is_finite() && *v > 0.0)
+                    .ok_or_else(|| {
+                        format!("--run-for {s:?}: expected a positive number of seconds")
+                    })?;
+                a.run_for = Some(v);
+            }
+            Long("check-config") => a.check = true,
+            Long("print-config") => a.print = true,
+            Long("decode") => a.decode = Some(val(&mut p, "--decode")?),
+            _ => return Err(format!("{}; see --help", arg.unexpected())),
+        }
+    }
+    Ok(Some(a))
+}
+
+fn set_fifo(prio: i32) -> Result<(), String> {
+    let p = libc::sched_param {
+        sched_priority: prio,
+    };
+    // SAFETY: a plain system call on the calling thread; `p` outlives the call.
+    let r = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &p) };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "SCHED_FIFO priority {prio} refused: {} (needs root, CAP_SYS_NICE or LimitRTPRIO in the unit file)",
+            std::io::Error::from_raw_os_error(r)
+        ))
+    }
+}
+
+fn json_opt<T: std::fmt::Debug>(v: Option<T>) -> String {
+    v.map(|x| format!("{x:?}")).unwrap_or_else(|| "null".into())
+}
+
+fn decode(path: &str, key: Option<&Key>) -> Result<bool, String> {
+    let mut bytes = Vec::new();
+    if path == "-" {
+        std::io::stdin()
+            .read_to_end(&mut bytes)
+            .map_err(|e| format!("stdin: {e}"))?;
+    } else {
+        bytes = std::fs::read(path).map_err(|e| format!("{path}: {e}"))?;
+    }
+    let p = Packet::new_checked(&bytes[..]).map_err(|e| format!("datagram: {e}"))?;
+    let mac = key.map(|k| p.verify(k));
+    let head = format!(
+        "\"seq\":{},\"timestamp_us\":{},\"mac_ok\":{}",
+        p.seq(),
+        p.timestamp_us(),
+        json_opt(mac)
+    );
+    let body = match p.kind() {
+        Kind::Tracks => {
+            let m = TrackMsg::parse(p.body()).map_err(|e| format!("tracks body: {e}"))?;
+            let tracks: Vec<String> = m
+                .tracks
+                .iter()
+                .map(|t| {
+                    format!(
+                        "{{\"id\":{},\"x\":{:?},\"y\":{:?},\"velocity\":{},\"confidence\":{}}}",
+                        t.id,
+                        t.x,
+                        t.y,
+                        json_opt(t.velocity),
+                        json_opt(t.confidence)
+                    )
+                })
+                .collect();
+            format!(
+                "\"kind\":\"tracks\",\"robot\":[{:?},{:?},{:?}],\"target_id\":{},\"tracks\":[{}]",
+                m.robot.x,
+                m.robot.y,
+                m.robot.theta,
+                json_opt(m.target_id),
+                tracks.join(",")
+            )
+        }
+        Kind::Map => {
+            let m = MapMsg::parse(p.body()).map_err(|e| format!("map body: {e}"))?;
+            let occ: u32 = m.bits.iter().map(|b| b.count_ones()).sum();
+            format!(
+                "\"kind\":\"map\",\"origin\":[{:?},{:?}],\"resolution\":{:?},\"occupied\":{occ},\"bits_hex\":\"{}\"",
+                m.origin_x,
+                m.origin_y,
+                m.resolution,
+                m.bits.iter().map(|b| format!("{b:02x}")).collect::<String>()
+            )
+        }
+        Kind::Telemetry => {
+            let m = TelemetryMsg::parse(p.body()).map_err(|e| format!("telemetry body: {e}"))?;
+            format!(
+                "\"kind\":\"telemetry\",\"cycle\":{},\"status\":{},\"released\":{:?}",
+                m.cycle, m.status, m.released
+            )
+        }
+    };
+    println!("{{{head},{body}}}");
+    Ok(mac != Some(false))
+}
+
+fn main() -> ExitCode {
+    let args = match parse_args() {
+        Ok(Some(a)) => a,
+        Ok(None) => return ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("adap-rpf: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(args) {
+        Ok(code) => code,
+        Err(e) => {
+            log::error!("{e}");
+            eprintln!("adap-rpf: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(a: Args) -> Result<ExitCode, String> {
+    let mut cfg = match &a.config {
+        Some(p) => FileConfig::load(p)?,
+        None => FileConfig::default(),
+    };
+    if let Some(v) = &a.can_iface {
+        cfg.can.iface = v.clone();
+    }
+    if let Some(v) = &a.listen {
+        cfg.wire.listen = v.clone();
+    }
+    if !a.allow.is_empty() {
+        cfg.wire.allow = a.allow.clone();
+    }
+    if let Some(v) = &a.key_file {
+        cfg.wire.key_file = v.clone();
+    }
+    if let Some(v) = &a.telemetry {
+        cfg.telemetry.address = v.clone();
+    }
+    if let Some(v) = &a.log_level {
+        if parse_level(v).is_none() {
+            return Err(format!(
+                "--log-level {v:?}: expected error, warn, info, debug or trace"
+            ));
+        }
+        cfg.log.level = v.clone();
+    }
+    if a.clear_errors {
+        cfg.drive.clear_errors_at_start = true;
+    }
+    if let Some(path) = &a.decode {
+        let key = if a.key_file.is_some() || a.config.is_some() {
+            Some(load_key(&cfg.wire.key_file)?)
+        } else {
+            None
+        };
+        return match decode(path, key.as_ref()) {
+            Ok(true) => Ok(ExitCode::SUCCESS),
+            Ok(false) => Ok(ExitCode::from(1)),
+            Err(e) => {
+                eprintln!("adap-rpf: {e}");
+                Ok(ExitCode::from(1))
+            }
+        };
+    }
+    if a.print {
+        print!("{}", cfg.to_toml());
+        return Ok(ExitCode::SUCCESS);
+    }
+    let v = cfg.validate()?;
+    let key = load_key(&cfg.wire.key_file)?;
+    let planner = Planner::new(cfg.planner).map_err(|e| format!("planner: {e}"))?;
+    if a.check {
+        println!("configuration OK");
+        return Ok(ExitCode::SUCCESS);
+    }
+    logger::init(v.level);
+    let mut params = v.params.clone();
+    params.log_commands = a.dry_run;
+
+    // Signals are read from a non-blocking signalfd; block them before any thread starts.
+    let mut mask = SigSet::empty();
+    mask.add(Signal::SIGINT);
+    mask.add(Signal::SIGTERM);
+    mask.thread_block()
+        .map_err(|e| format!("cannot block signals: {e}"))?;
+    let sigfd = SignalFd::with_flags(&mask, SfdFlags::SFD_NONBLOCK | SfdFlags::SFD_CLOEXEC)
+        .map_err(|e| format!("signalfd: {e}"))?;
+
+    let clock = MonoClock::new();
+    let rtc = cfg.rt.clone();
+    let use_rt = a.rt;
+    let exec = ThreadPlanner::spawn(planner, clock, move || {
+        if use_rt {
+            if rtc.planner_cpu >= 0 {
+                if let Err(e) = rt::pin_to_cpu(rtc.planner_cpu as usize) {
+                    log::error!("rt: planner thread: {e}");
+                }
+            }
+            if let Err(e) = set_fifo((rtc.priority - 1).max(1)) {
+                log::error!("rt: planner thread: {e}");
+            }
+        }
+    })
+    .map_err(|e| format!("cannot start the planner thread: {e}"))?;
+    if a.rt {
+        if cfg.rt.lock_memory {
+            rt::lock_memory().map_err(|e| format!("--rt: {e}"))?;
+        }
+        if cfg.rt.io_cpu >= 0 {
+            rt::pin_to_cpu(cfg.rt.io_cpu as usize).map_err(|e| format!("--rt: {e}"))?;
+        }
+        set_fifo(cfg.rt.priority).map_err(|e| format!("--rt: {e}"))?;
+        log::info!(
+            "rt: memory locked, SCHED_FIFO {} on CPU {}",
+            cfg.rt.priority,
+            cfg.rt.io_cpu
+        );
+    }
+
+    let udp =
+        UdpTransport::bind(v.listen).map_err(|e| format!("cannot bind UDP {}: {e}", v.listen))?;
+    let listen = udp.local_addr().map_err(|e| e.to_string())?;
+    let notifier = Notifier::from_env().unwrap_or_else(|e| {
+        log::warn!("systemd: {e}");
+        None
+    });
+    log::info!(
+        "adap-rpf {} listening on {listen} (sources {:?}), {}, telemetry {}",
+        env!("CARGO_PKG_VERSION"),
+        v.allow.addrs(),
+        if a.dry_run {
+            "dry run (simulated robot)".to_string()
+        } else {
+            format!("CAN {}", cfg.can.iface)
+        },
+        params
+            .telemetry
+            .map(|t| t.to_string())
+            .unwrap_or_else(|| "off".into())
+    );
+    let start = clock.now().add_micros(20_000);
+    let fw = Firmware::new(params, key, v.allow.clone(), start);
+    let ctx = Ctx {
+        clock,
+        udp,
+        exec,
+        notifier,
+        sigfd,
+        run_for: a.run_for,
+        stats_every_s: cfg.log.stats_every_s,
+    };
+    let code = if a.dry_run {
+        run_loop(fw, SimRobot::default(), ctx)
+    } else {
+        let mut can = SocketCanBus::new(&cfg.can.iface, cfg.can.reopen_ms);
+        let _ = can.try_open(clock.now());
+        run_loop(fw, can, ctx)
+    };
+    Ok(code)
+}
+
+struct Ctx {
+    clock: MonoClock,
+    udp: UdpTransport,
+    exec: ThreadPlanner,
+    notifier: Option<Notifier>,
+    sigfd: SignalFd,
+    run_for: Option<f64>,
+    stats_every_s: u32,
+}
+
+fn run_loop(mut fw: Firmware, mut can: impl CanBus, mut c: Ctx) -> ExitCode {
+    if let Some(n) = c.notifier.as_mut() {
+        n.ready();
+        log::info!(
+            "systemd: READY sent, watchdog every {:?} µs",
+            n.interval_us()
+        );
+    }
+    let t_start = c.clock.now();
+    let stop_at = c.run_for.map(|s| t_start.add_micros((s * 1e6) as i64));
+    let stats_us = c.stats_every_s as i64 * 1_000_000;
+    let mut next_stats = t_start.add_micros(stats_us);
+    let mut code = ExitCode::SUCCESS;
+    loop {
+        c.clock.sleep_until(fw.next_deadline());
+        let now = c.clock.now();
+        if fw
+            .tick(now, wall_us(), &mut can, &mut c.udp, &mut c.exec)
+            .is_none()
+        {
+            continue;
+        }
+        if fw.refused() {
+            log::error!(
+                "stopping: the robot runs protocol-v1 firmware, which this firmware refuses"
+            );
+            code = ExitCode::from(3);
+            break;
+        }
+        if let Some(n) = c.notifier.as_mut() {
+            n.kick(now, fw.healthy());
+        }
+        if stats_us > 0 && now >= next_stats {
+            next_stats = next_stats.add_micros(stats_us);
+            let k = fw.counters;
+            let r = fw.receiver().counters;
+            log::info!(
+                "stats: ticks {} plans {} planned releases {} overruns {} skipped ticks {} worst wake-up {} us; tracks {} maps {} rejected {}; control {}; faults {:#06x}",
+                k.ticks,
+                k.plans,
+                k.planned_releases,
+                fw.gate().overruns,
+                fw.scheduler().skipped,
+                k.max_wake_late_us,
+                r.tracks,
+                r.maps,
+                r.rejected(),
+                fw.driver().state().name(),
+                fw.watchdog().faults()
+            );
+        }
+        if let Ok(Some(sig)) = c.sigfd.read_signal() {
+            log::info!("signal {}: stopping", sig.ssi_signo);
+            break;
+        }
+        if stop_at.is_some_and(|t| now >= t) {
+            log::info!("--run-for elapsed: stopping");
+            break;
+        }
+    }
+    // Leave the robot at standstill: a few zero commands.
+    if let Some(n) = c.notifier.as_mut() {
+        n.stopping();
+    }
+    let mut q = FrameQueue::new();
+    for _ in 0..5 {
+        let now = c.clock.now();
+        fw.driver_mut().tick(now, Command::ZERO, &mut q);
+        for f in q.iter() {
+            can.send(f);
+        }
+        c.clock.sleep_until(now.add_micros(20_000));
+    }
+    log::info!(
+        "stopped after {} ticks, {} planned releases, {} overruns",
+        fw.counters.ticks,
+        fw.counters.planned_releases,
+        fw.gate().overruns
+    );
+    code
+}
