@@ -1,0 +1,112 @@
+//! The real binary over UDP loopback: `adap-rpf --dry-run` receives authenticated tracks,
+//! plans, logs its commands, streams telemetry, and rejects a forged packet.
+
+use adap_rpf::wire::{Key, Kind, Packet, Sender, TelemetryMsg, TrackMsg, WireTrack, MAX_DATAGRAM};
+use adap_rpf::Pose2;
+use std::io::Read;
+use std::net::UdpSocket;
+use std::process::{Command, Stdio};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+const KEY_HEX: &str = "6b6579206f662074686520726f626f74206f6e20746865206c6f6f706261636b";
+
+fn wall_us() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_micros() as i64
+}
+
+fn free_port() -> u16 {
+    UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+#[test]
+fn binary_follows_over_loopback_and_rejects_forgeries() {
+    let dir = std::env::temp_dir().join(format!("adap-rpf-bin-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let key_file = dir.join("key");
+    std::fs::write(&key_file, format!("{KEY_HEX}\n")).unwrap();
+    let telem = UdpSocket::bind("127.0.0.1:0").unwrap();
+    telem
+        .set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
+    let port = free_port();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_adap-rpf"))
+        .args(["--dry-run", "--listen"])
+        .arg(format!("127.0.0.1:{port}"))
+        .arg("--key-file")
+        .arg(&key_file)
+        .arg("--telemetry")
+        .arg(telem.local_addr().unwrap().to_string())
+        .args(["--allow", "127.0.0.1", "--run-for", "4", "--log-level", "info"])
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .expect("spawn adap-rpf");
+
+    let key = Key::from_hex(KEY_HEX).unwrap();
+    let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let to = format!("127.0.0.1:{port}");
+    let mut sender = Sender::new(key.clone(), wall_us() as u64);
+    let mut forger = Sender::new(Key::new(&[0x55; 32]).unwrap(), wall_us() as u64);
+    let mut buf = [0u8; MAX_DATAGRAM];
+    let mut telemetry = Vec::new();
+    let t0 = std::time::Instant::now();
+    let mut k = 0u32;
+    while t0.elapsed() < Duration::from_millis(3000) {
+        let t = k as f32 * 0.1;
+        let mut m = TrackMsg::new(Pose2::default(), Some(3));
+        m.tracks
+            .push(WireTrack::new(3, 2.0 + 0.5 * t, 0.0))
+            .unwrap();
+        m.tracks.push(WireTrack::new(4, 3.0, 2.0)).unwrap();
+        let n = sender.tracks(&m, wall_us(), &mut buf).unwrap();
+        tx.send_to(&buf[..n], &to).unwrap();
+        if k == 10 {
+            let n = forger.tracks(&m, wall_us(), &mut buf).unwrap();
+            tx.send_to(&buf[..n], &to).unwrap();
+        }
+        k += 1;
+        let until = std::time::Instant::now() + Duration::from_millis(100);
+        while std::time::Instant::now() < until {
+            let mut b = [0u8; 2048];
+            if let Ok((n, _)) = telem.recv_from(&mut b) {
+                telemetry.push(b[..n].to_vec());
+            }
+        }
+    }
+    let status = child.wait().unwrap();
+    let mut log = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut log).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(status.success(), "exit {status:?}\n{log}");
+    assert!(
+        log.contains("dropped datagram from 127.0.0.1") && log.contains("MAC does not verify"),
+        "forged packet not reported:\n{log}"
+    );
+    let planned: Vec<&str> = log.lines().filter(|l| l.contains(": planned v=")).collect();
+    assert!(planned.len() >= 20, "commands logged at 10 Hz:\n{log}");
+    assert!(
+        planned.iter().any(|l| l.contains("[pass; in control]") && !l.contains("sent v=0.000")),
+        "the simulated robot is driven:\n{log}"
+    );
+    // Telemetry: authenticated, decodable, following, moving.
+    assert!(telemetry.len() >= 20, "{} telemetry datagrams", telemetry.len());
+    let msgs: Vec<TelemetryMsg> = telemetry
+        .iter()
+        .map(|d| {
+            let p = Packet::new_checked(&d[..]).unwrap();
+            assert_eq!(p.kind(), Kind::Telemetry);
+            assert!(p.verify(&key));
+            TelemetryMsg::parse(p.body()).unwrap()
+        })
+        .collect();
+    assert!(msgs.iter().any(|m| m.status == 0 && m.released[0] > 0.05));
+    assert!(msgs.iter().all(|m| m.overruns == 0), "no overruns expected at 10 Hz");
+    assert!(msgs.last().unwrap().rejected >= 1);
+}
