@@ -185,6 +185,12 @@ impl FileConfig {
         self.drive.validate().map_err(str::to_string)?;
         self.watchdog.validate().map_err(str::to_string)?;
         self.timing.validate().map_err(str::to_string)?;
+        if (self.planner.dt * 1000.0 - self.timing.plan_period_ms as f32).abs() > 0.5 {
+            return Err(format!(
+                "planner.dt = {} s must equal timing.plan_period_ms = {} ms",
+                self.planner.dt, self.timing.plan_period_ms
+            ));
+        }
         let w = &self.wire;
         let listen: SocketAddr = w.listen.parse().map_err(|_| {
             format!(
@@ -332,11 +338,40 @@ mod tests {
         assert!(bad("[can]\niface = \"\"\n").contains("can.iface"));
         assert!(bad("[rt]\npriority = 0\n").contains("rt.priority"));
         assert!(bad("[log]\nlevel = \"loud\"\n").contains("log.level"));
+        assert!(bad("[timing]\nplan_period_ms = 200\n").contains("planner.dt"));
         assert!(FileConfig::parse("[planner]\ndt = nan\n")
             .unwrap()
             .validate()
             .unwrap_err()
             .contains("planner.dt"));
+    }
+
+    fn keys(v: &toml::Value, prefix: &str, out: &mut Vec<String>) {
+        if let toml::Value::Table(t) = v {
+            for (k, v) in t {
+                let p = format!("{prefix}{k}");
+                keys(v, &format!("{p}."), out);
+                out.push(p);
+            }
+        }
+    }
+
+    #[test]
+    fn the_deployed_file_documents_every_parameter_and_validates() {
+        let text = include_str!("../../deploy/adap-rpf.toml");
+        let c = FileConfig::parse(text).unwrap();
+        c.validate().unwrap();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        keys(&toml::from_str(text).unwrap(), "", &mut a);
+        keys(
+            &toml::from_str(&FileConfig::default().to_toml()).unwrap(),
+            "",
+            &mut b,
+        );
+        a.sort();
+        b.sort();
+        assert_eq!(a, b, "deploy/adap-rpf.toml must list every parameter");
+        assert_eq!(c.planner.limits.v_max, 1.2);
     }
 
     #[test]
