@@ -43,7 +43,14 @@ fn binary_follows_over_loopback_and_rejects_forgeries() {
         .arg(&key_file)
         .arg("--telemetry")
         .arg(telem.local_addr().unwrap().to_string())
-        .args(["--allow", "127.0.0.1", "--run-for", "4", "--log-level", "info"])
+        .args([
+            "--allow",
+            "127.0.0.1",
+            "--run-for",
+            "4",
+            "--log-level",
+            "info",
+        ])
         .stderr(Stdio::piped())
         .stdout(Stdio::null())
         .spawn()
@@ -82,7 +89,12 @@ fn binary_follows_over_loopback_and_rejects_forgeries() {
     }
     let status = child.wait().unwrap();
     let mut log = String::new();
-    child.stderr.take().unwrap().read_to_string(&mut log).unwrap();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut log)
+        .unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     assert!(status.success(), "exit {status:?}\n{log}");
     assert!(
@@ -92,11 +104,17 @@ fn binary_follows_over_loopback_and_rejects_forgeries() {
     let planned: Vec<&str> = log.lines().filter(|l| l.contains(": planned v=")).collect();
     assert!(planned.len() >= 20, "commands logged at 10 Hz:\n{log}");
     assert!(
-        planned.iter().any(|l| l.contains("[pass; in control]") && !l.contains("sent v=0.000")),
+        planned
+            .iter()
+            .any(|l| l.contains("[pass; in control]") && !l.contains("sent v=0.000")),
         "the simulated robot is driven:\n{log}"
     );
     // Telemetry: authenticated, decodable, following, moving.
-    assert!(telemetry.len() >= 20, "{} telemetry datagrams", telemetry.len());
+    assert!(
+        telemetry.len() >= 20,
+        "{} telemetry datagrams",
+        telemetry.len()
+    );
     let msgs: Vec<TelemetryMsg> = telemetry
         .iter()
         .map(|d| {
@@ -107,6 +125,9 @@ fn binary_follows_over_loopback_and_rejects_forgeries() {
         })
         .collect();
     assert!(msgs.iter().any(|m| m.status == 0 && m.released[0] > 0.05));
-    assert!(msgs.iter().all(|m| m.overruns == 0), "no overruns expected at 10 Hz");
+    assert!(
+        msgs.iter().all(|m| m.overruns == 0),
+        "no overruns expected at 10 Hz"
+    );
     assert!(msgs.last().unwrap().rejected >= 1);
 }

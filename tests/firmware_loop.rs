@@ -134,7 +134,10 @@ fn planned_command_is_released_exactly_at_the_offset() {
             changes += 1;
             let c = ev.release.expect("commands change only at release ticks");
             assert_eq!(ev.tick % 5, 3, "release 60 ms after the planning tick");
-            assert!((after.v - 0.1 * (c as f32 + 1.0)).abs() < 1e-6, "cycle {c}'s own plan");
+            assert!(
+                (after.v - 0.1 * (c as f32 + 1.0)).abs() < 1e-6,
+                "cycle {c}'s own plan"
+            );
         }
         if let Some(c) = ev.release {
             assert_eq!(ev.deadline, rig.fw.scheduler().release_deadline(c));
@@ -215,7 +218,10 @@ fn real_planner_follows_and_track_silence_stops_the_robot() {
     for _ in 0..150 {
         rig.tick(&mut exec, false);
         let v = rig.robot.velocity.0;
-        assert!(prev - v <= 0.02 + 0.002, "decel within limits: {prev} -> {v}");
+        assert!(
+            prev - v <= 0.02 + 0.002,
+            "decel within limits: {prev} -> {v}"
+        );
         prev = v;
     }
     assert!(rig.fw.watchdog().has(Fault::TrackTimeout));
@@ -238,7 +244,8 @@ fn forged_replayed_and_foreign_datagrams_are_dropped() {
     let n = honest.tracks(&m, WALL0 + 10_000, &mut rig.buf).unwrap();
     rig.udp.inject(&rig.buf[..n], SRC.parse().unwrap());
     rig.udp.inject(&rig.buf[..n], SRC.parse().unwrap()); // replay
-    rig.udp.inject(&rig.buf[..n], "10.6.6.6:5000".parse().unwrap()); // foreign source
+    rig.udp
+        .inject(&rig.buf[..n], "10.6.6.6:5000".parse().unwrap()); // foreign source
     rig.udp.inject(&[0xff; 7], SRC.parse().unwrap()); // garbage
     rig.tick(&mut exec, false);
     let c = rig.fw.receiver().counters;

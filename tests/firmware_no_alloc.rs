@@ -87,7 +87,9 @@ fn no_allocation_in_firmware_loop() {
                 // The target walks ahead, two bystanders: fresh message every 100 ms.
                 let t = ms as f32 * 1e-3;
                 msg.tracks.clear();
-                let _ = msg.tracks.push(WireTrack::new(7, 1.5 + 0.8 * t, 0.2 * (t * 0.5).sin()));
+                let _ = msg
+                    .tracks
+                    .push(WireTrack::new(7, 1.5 + 0.8 * t, 0.2 * (t * 0.5).sin()));
                 let _ = msg.tracks.push(WireTrack::new(8, 3.0, 1.0));
                 let _ = msg.tracks.push(WireTrack {
                     id: 9,
@@ -96,7 +98,9 @@ fn no_allocation_in_firmware_loop() {
                     velocity: Some([0.8, 0.0]),
                     confidence: Some(0.9),
                 });
-                let n = sender.tracks(&msg, wall0 + ms * 1000 - 3000, &mut buf).unwrap();
+                let n = sender
+                    .tracks(&msg, wall0 + ms * 1000 - 3000, &mut buf)
+                    .unwrap();
                 assert!(udp.inject(&buf[..n], src));
                 if k % 50 == 0 {
                     udp.inject(&buf[..n], src); // a replay: rejected and logged
@@ -119,5 +123,9 @@ fn no_allocation_in_firmware_loop() {
     assert!(fw.counters.telemetry_sent >= 1000);
     assert!(fw.receiver().counters.replayed >= 100);
     assert!(fw.driver().in_control());
-    assert!(robot.velocity.0 > 0.1, "the robot follows: {:?}", robot.velocity);
+    assert!(
+        robot.velocity.0 > 0.1,
+        "the robot follows: {:?}",
+        robot.velocity
+    );
 }

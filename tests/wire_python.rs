@@ -84,7 +84,11 @@ fn python_vectors_are_byte_identical_and_accepted() {
         .arg("--vectors")
         .output()
         .expect("python3 must be installed to test the Python sender");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let py: Vec<Vec<u8>> = String::from_utf8(out.stdout)
         .unwrap()
         .lines()

@@ -59,7 +59,7 @@ pub(crate) fn decode_body<'de, T: serde::Deserialize<'de>>(
     bytes: &'de [u8],
 ) -> Result<T, BodyError> {
     match postcard::take_from_bytes::<T>(bytes) {
-        Ok((v, rest)) if rest.is_empty() => Ok(v),
+        Ok((v, [])) => Ok(v),
         Ok(_) => Err(BodyError::TrailingBytes),
         // heapless reports "more than the capacity" as a custom serde error.
         Err(postcard::Error::SerdeDeCustom) => Err(BodyError::TooMany),
