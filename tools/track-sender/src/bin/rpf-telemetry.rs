@@ -3,6 +3,7 @@
 //! ```text
 //! rpf-telemetry record --listen 127.0.0.1:47801 --out run.rec [--duration SECS]
 //! rpf-telemetry svg --in run.rec --key-file /etc/adap-rpf/key --out run.svg
+//! rpf-telemetry stats --in run.rec --key-file /etc/adap-rpf/key
 //! ```
 
 use std::net::UdpSocket;
@@ -17,6 +18,7 @@ rpf-telemetry: record adap-rpf telemetry and draw a run
 USAGE:
   rpf-telemetry record --listen ADDR --out FILE [--duration SECS]
   rpf-telemetry svg --in FILE --key-file PATH --out FILE.svg
+  rpf-telemetry stats --in FILE --key-file PATH
 ";
 
 fn run() -> Result<(), String> {
@@ -98,6 +100,27 @@ fn run() -> Result<(), String> {
             }
             std::fs::write(&out, render(&r.msgs)).map_err(|e| format!("{out}: {e}"))?;
             eprintln!("rpf-telemetry: {} cycles drawn to {out}", r.msgs.len());
+            Ok(())
+        }
+        Some("stats") => {
+            let input = input.ok_or("stats: --in is required")?;
+            let key = key.ok_or("stats: --key-file is required")?;
+            let bytes = std::fs::read(&input).map_err(|e| format!("{input}: {e}"))?;
+            let r = read_recording(&bytes, &key);
+            let mut c: Vec<u32> = r.msgs.iter().map(|m| m.compute_us).collect();
+            c.sort_unstable();
+            let pct = |q: f64| c.get(((c.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(0);
+            let wake = r.msgs.iter().map(|m| m.max_wake_late_us).max().unwrap_or(0);
+            let following = r.msgs.iter().filter(|m| m.status == 0).count();
+            println!(
+                "cycles {} (following {following}), planner compute us: median {} p99 {} max {}; worst I/O wake-up lateness {wake} us; overruns {}; rejected datagrams {}",
+                r.msgs.len(),
+                pct(0.5),
+                pct(0.99),
+                pct(1.0),
+                r.msgs.last().map(|m| m.overruns).unwrap_or(0),
+                r.msgs.last().map(|m| m.rejected).unwrap_or(0)
+            );
             Ok(())
         }
         Some(c) => Err(format!("unknown command {c:?}; see --help")),
