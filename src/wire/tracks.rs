@@ -157,6 +157,21 @@ mod tests {
     }
 
     #[test]
+    fn the_documented_example_bytes() {
+        // docs/wire-format.md, "Kind 1: tracks", example.
+        let doc: [u8; 26] = [
+            0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0xC0, 0x00, 0x00, 0x00, 0x3F, 0x01, 0x07,
+            0x01, 0x07, 0x00, 0x00, 0x40, 0x40, 0x00, 0x00, 0x80, 0x40, 0x00, 0x00,
+        ];
+        let mut m = TrackMsg::new(Pose2::new(1.0, -2.0, 0.5), Some(7));
+        m.tracks.push(WireTrack::new(7, 3.0, 4.0)).unwrap();
+        let mut buf = [0u8; 64];
+        let n = m.emit(&mut buf).unwrap();
+        assert_eq!(&buf[..n], &doc[..]);
+        assert_eq!(TrackMsg::parse(&doc).unwrap(), m);
+    }
+
+    #[test]
     fn bad_bodies_are_rejected() {
         let m = sample();
         let mut buf = [0u8; 256];
