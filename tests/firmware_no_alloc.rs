@@ -129,3 +129,70 @@ fn no_allocation_in_firmware_loop() {
         robot.velocity
     );
 }
+
+/// The binary's own loop: OS monotonic clock with absolute sleeps, a real UDP socket over
+/// loopback (tracks in, telemetry out), the planner on its thread, the allocation-free
+/// logger. Only this thread is counted (the planner thread runs `Planner::update`, whose own
+/// zero-allocation test is the planner's).
+#[test]
+fn no_allocation_in_the_os_loop_with_udp_and_planner_thread() {
+    use adap_rpf::io::clock::{wall_us, MonoClock};
+    use adap_rpf::io::plan_thread::ThreadPlanner;
+    use adap_rpf::io::udp::UdpTransport;
+    use adap_rpf::io::TimingConfig;
+    adap_rpf::io::logger::init(log::LevelFilter::Warn);
+    let key = Key::new(&[0x24; 32]).unwrap();
+    let mut allow = AllowList::new();
+    allow.push("127.0.0.1".parse().unwrap()).unwrap();
+    let sink = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    sink.set_nonblocking(true).unwrap();
+    let params = FirmwareParams {
+        // Faster than on the robot so that 1000 ticks take 5 s.
+        timing: TimingConfig {
+            io_period_ms: 5,
+            plan_period_ms: 25,
+            release_offset_ms: 15,
+        },
+        telemetry: Some(sink.local_addr().unwrap()),
+        ..Default::default()
+    };
+    let mut cfg = PlannerConfig::default();
+    cfg.mppi.samples = 100;
+    let clock = MonoClock::new();
+    let mut exec = ThreadPlanner::spawn(Planner::new(cfg).unwrap(), clock, || {}).unwrap();
+    let mut udp = UdpTransport::bind("127.0.0.1:0".parse().unwrap()).unwrap();
+    let to = udp.local_addr().unwrap();
+    let tx = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut fw = Firmware::new(params, key.clone(), allow, clock.now().add_micros(5000));
+    let mut robot = SimRobot::default();
+    let mut sender = Sender::new(key, 1);
+    let mut buf = [0u8; MAX_DATAGRAM];
+    let mut sinkbuf = [0u8; 2048];
+    let mut msg = TrackMsg::new(Pose2::default(), Some(7));
+    let mut run = |ticks: u32| {
+        let mut done = 0;
+        while done < ticks {
+            clock.sleep_until(fw.next_deadline());
+            if done % 5 == 0 {
+                msg.tracks.clear();
+                let _ = msg.tracks.push(WireTrack::new(7, 2.0, 0.3));
+                let _ = msg.tracks.push(WireTrack::new(8, 3.0, -1.0));
+                let n = sender.tracks(&msg, wall_us(), &mut buf).unwrap();
+                tx.send_to(&buf[..n], to).unwrap();
+            }
+            if fw
+                .tick(clock.now(), wall_us(), &mut robot, &mut udp, &mut exec)
+                .is_some()
+            {
+                done += 1;
+            }
+            while sink.recv_from(&mut sinkbuf).is_ok() {}
+        }
+    };
+    run(40);
+    let ((), allocs) = counted(|| run(1000));
+    assert_eq!(allocs, 0, "heap allocations in 1000 OS-loop ticks");
+    assert!(fw.counters.telemetry_sent >= 150, "{:?}", fw.counters);
+    assert!(fw.counters.planned_releases >= 50, "{:?}", fw.counters);
+    assert!(fw.receiver().counters.tracks >= 150);
+}

@@ -50,7 +50,7 @@ proptest! {
         }).unwrap();
         let mut r = receiver();
         let res = r.receive("127.0.0.1".parse().unwrap(), &buf[..n], ts);
-        if let Ok(_) = res {
+        if res.is_ok() {
             // Whatever was accepted is valid: finite numbers, capacities respected.
             prop_assert!(r.tracks().check().is_ok());
             prop_assert!(r.map().is_none_or(|m| m.check().is_ok()));

@@ -508,7 +508,7 @@ impl Firmware {
                 );
             }
             if let Some(to) = self.p.telemetry {
-                self.send_telemetry(c, s, to, udp);
+                self.send_telemetry(c, s, to, wall_us, udp);
             }
         }
         Some(ev)
@@ -545,7 +545,14 @@ impl Firmware {
         }
     }
 
-    fn send_telemetry(&mut self, c: u64, sent: Command, to: SocketAddr, udp: &mut impl Datagrams) {
+    fn send_telemetry(
+        &mut self,
+        c: u64,
+        sent: Command,
+        to: SocketAddr,
+        wall_us: i64,
+        udp: &mut impl Datagrams,
+    ) {
         let t = &mut self.telem;
         match &self.result {
             Some(r) if r.cycle == c && !self.overrun => t.clone_from(&r.telemetry),
@@ -569,13 +576,12 @@ impl Firmware {
         t.rejected = self.rx.counters.rejected();
         self.wake_late_window = 0;
         self.telem_seq += 1;
-        let ts = t.tick_us;
         let n = emit(
             &mut self.buf,
             &self.key,
             Kind::Telemetry,
             self.telem_seq,
-            ts,
+            wall_us,
             |b| t.emit(b),
         );
         match n {
