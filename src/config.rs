@@ -481,7 +481,7 @@ impl PlannerConfig {
             });
         }
         // |ω|·dt must stay small for the rollout's series sin/cos (see math::small_sin_cos).
-        if l.omega_max.abs().max(l.omega_min.abs()) * self.dt > 0.2 {
+        if l.omega_max.abs().max(l.omega_min.abs()) * self.dt > 0.4 {
             return Err(ConfigError {
                 field: "limits.omega_max",
                 problem: Problem::OutOfRange,
@@ -557,6 +557,10 @@ mod tests {
             "sample.reselect_every"
         );
         assert_eq!(err(|c| c.limits.omega_max = 5.0).field, "limits.omega_max");
+        let mut fast = PlannerConfig::default();
+        fast.limits.omega_max = core::f32::consts::PI;
+        fast.limits.omega_min = -core::f32::consts::PI;
+        fast.validate().unwrap();
     }
 
     #[cfg(feature = "std")]

@@ -22,7 +22,7 @@ pub fn clamp_finite(x: f32, lo: f32, hi: f32) -> f32 {
     x.max(lo).min(hi)
 }
 
-/// sin and cos of a small angle |a| ≤ 0.2 rad by their Taylor series (error < 1e-10),
+/// sin and cos of a small angle |a| ≤ 0.4 rad by their Taylor series (error < 1e-9),
 /// branch-free so that loops over samples vectorise.
 #[inline(always)]
 pub fn small_sin_cos(a: f32) -> (f32, f32) {
@@ -62,7 +62,7 @@ mod tests {
 
     #[test]
     fn small_sin_cos_accuracy() {
-        for i in -200..=200 {
+        for i in -400..=400 {
             let a = i as f32 * 0.001;
             let (s, c) = small_sin_cos(a);
             assert!((s - libm::sinf(a)).abs() < 1e-6);
