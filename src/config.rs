@@ -203,8 +203,9 @@ pub struct MppiConfig {
     pub target_clearance: f32,
     /// Weight of the target keep-clear term (same form as encroachment).
     pub w_target: f32,
-    /// Radius of a second, steeper keep-out around every pedestrian (robot body + person +
-    /// margin), m; 0 disables it (the paper has only the encroachment term).
+    /// Radius of a second, steeper keep-out around every person, the target included
+    /// (robot body + person + margin), m; 0 disables it (the paper has only the
+    /// encroachment term).
     pub collision_radius: f32,
     /// Weight of that collision keep-out (same form as encroachment).
     pub w_collision: f32,

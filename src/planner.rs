@@ -320,6 +320,14 @@ impl Planner {
             radius: cfg.mppi.target_clearance,
             weight: cfg.mppi.w_target,
         });
+        if cfg.mppi.collision_radius > 0.0 && cfg.mppi.w_collision > 0.0 {
+            // The followed person is a person too: never drive into them.
+            let _ = keepouts.push(KeepOut {
+                path: &mppi_preds.path[target],
+                radius: cfg.mppi.collision_radius,
+                weight: cfg.mppi.w_collision,
+            });
+        }
         let cmd = self
             .mppi
             .solve(&cfg, obs.robot, &self.diag.goals, &keepouts);
