@@ -109,7 +109,11 @@ fn run() -> Result<(), String> {
             let r = read_recording(&bytes, &key);
             let mut c: Vec<u32> = r.msgs.iter().map(|m| m.compute_us).collect();
             c.sort_unstable();
-            let pct = |q: f64| c.get(((c.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(0);
+            let pct = |q: f64| {
+                c.get(((c.len() as f64 - 1.0) * q).round() as usize)
+                    .copied()
+                    .unwrap_or(0)
+            };
             let wake = r.msgs.iter().map(|m| m.max_wake_late_us).max().unwrap_or(0);
             let following = r.msgs.iter().filter(|m| m.status == 0).count();
             println!(
