@@ -203,8 +203,9 @@ pub struct MppiConfig {
     pub target_clearance: f32,
     /// Weight of the target keep-clear term (same form as encroachment).
     pub w_target: f32,
-    /// Radius of a second, steeper keep-out around every pedestrian (robot body + person +
-    /// margin), m; 0 disables it (the paper has only the encroachment term).
+    /// Radius of a second, steeper keep-out around every person, the target included
+    /// (robot body + person + margin), m; 0 disables it (the paper has only the
+    /// encroachment term).
     pub collision_radius: f32,
     /// Weight of that collision keep-out (same form as encroachment).
     pub w_collision: f32,
@@ -481,7 +482,7 @@ impl PlannerConfig {
             });
         }
         // |ω|·dt must stay small for the rollout's series sin/cos (see math::small_sin_cos).
-        if l.omega_max.abs().max(l.omega_min.abs()) * self.dt > 0.2 {
+        if l.omega_max.abs().max(l.omega_min.abs()) * self.dt > 0.4 {
             return Err(ConfigError {
                 field: "limits.omega_max",
                 problem: Problem::OutOfRange,
@@ -557,6 +558,10 @@ mod tests {
             "sample.reselect_every"
         );
         assert_eq!(err(|c| c.limits.omega_max = 5.0).field, "limits.omega_max");
+        let mut fast = PlannerConfig::default();
+        fast.limits.omega_max = core::f32::consts::PI;
+        fast.limits.omega_min = -core::f32::consts::PI;
+        fast.validate().unwrap();
     }
 
     #[cfg(feature = "std")]
