@@ -273,7 +273,9 @@ pub struct Firmware {
     telem: TelemetryMsg,
     telem_seq: u64,
     wake_late_window: u32,
-    buf: [u8; MAX_DATAGRAM],
+    /// One byte more than the largest datagram, so that an oversized one is seen as such
+    /// (`recv_from` truncates to the buffer) and refused by length, not by its MAC.
+    buf: [u8; MAX_DATAGRAM + 1],
     queue: FrameQueue,
     req: PlanRequest,
     log_budget: (i64, u32),
@@ -305,7 +307,7 @@ impl Firmware {
             telem: TelemetryMsg::default(),
             telem_seq: 0,
             wake_late_window: 0,
-            buf: [0; MAX_DATAGRAM],
+            buf: [0; MAX_DATAGRAM + 1],
             queue: FrameQueue::new(),
             req: PlanRequest::new(),
             log_budget: (0, 0),
