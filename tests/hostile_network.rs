@@ -84,11 +84,13 @@ struct Firmware {
     stop: Arc<AtomicBool>,
     dir: std::path::PathBuf,
     last: Stats,
+    /// When `last` was read.
+    last_at: Instant,
     log: Vec<String>,
 }
 
 impl Firmware {
-    fn start(name: &str, run_for_s: u32, wire_extra: &str) -> Firmware {
+    fn start(name: &str, run_for_s: u32, wire_extra: &str, args: &[&str]) -> Firmware {
         let dir = std::env::temp_dir().join(format!("adap-rpf-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let key_file = dir.join("key");
@@ -117,6 +119,7 @@ impl Firmware {
             .arg("--config")
             .arg(&config)
             .args(["--dry-run", "--run-for", &run_for_s.to_string()])
+            .args(args)
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
@@ -161,6 +164,7 @@ impl Firmware {
             stop,
             dir,
             last: Stats::default(),
+            last_at: Instant::now(),
             log: Vec::new(),
         };
         // Ready once the first statistics line is out.
@@ -187,6 +191,7 @@ impl Firmware {
             let s = parse_stats(&l);
             self.log.push(l);
             if let Some(s) = s {
+                self.last_at = Instant::now();
                 return s;
             }
         }
@@ -300,7 +305,7 @@ fn network_attacks_are_all_rejected() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     // max_age_ms = 10 s so that replays sent a second later are still fresh and reach the
     // replay window (with the default 250 ms they would already be dropped as stale).
-    let mut fw = Firmware::start("attacks", 40, "max_age_ms = 10000\n");
+    let mut fw = Firmware::start("attacks", 40, "max_age_ms = 10000\n", &[]);
     let to = fw.to();
     let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
     let foreign = UdpSocket::bind("127.0.0.2:0").expect("bind 127.0.0.2 (loopback)");
@@ -526,7 +531,12 @@ fn percentile(v: &mut [u32], p: f64) -> u32 {
 fn flood_keeps_the_loop_period_and_memory_flat() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     const FLOOD_S: u64 = 10;
-    let mut fw = Firmware::start("flood", 30, "");
+    // As deployed (deploy/adap-rpf.service): `--rt` (mlockall, SCHED_FIFO, pinned threads).
+    // FLOOD_ARGS replaces it, e.g. FLOOD_ARGS="" to see the loop without real-time set-up
+    // (on this loaded 2-core machine: p99 11-16 ms, which fails the lateness bound).
+    let args = std::env::var("FLOOD_ARGS").unwrap_or_else(|_| "--rt".into());
+    let args: Vec<&str> = args.split_whitespace().collect();
+    let mut fw = Firmware::start("flood", 30, "", &args);
     let to = fw.to();
     let k = key();
 
@@ -562,6 +572,7 @@ fn flood_keeps_the_loop_period_and_memory_flat() {
     let rss_before = fw.rss_kb();
     let drops_before = fw.kernel_drops();
     let before = fw.last;
+    let before_at = fw.last_at;
     let t_flood = Instant::now();
 
     // The flood: maximum-size datagrams with a valid header from the allowed source and a
@@ -598,6 +609,7 @@ fn flood_keeps_the_loop_period_and_memory_flat() {
     let (sent, failed, secs) = flood.join().unwrap();
     let flood_end = Instant::now();
     let during = fw.last;
+    let elapsed = fw.last_at.duration_since(before_at).as_secs_f64();
     let rss_during = fw.rss_kb();
     let drops_after = fw.kernel_drops();
     // Recovery: 3 s more of the valid stream only.
@@ -643,8 +655,8 @@ fn flood_keeps_the_loop_period_and_memory_flat() {
         rate * MAX_DATAGRAM as f64 * 8.0 / 1e6
     );
     println!(
-        "flood: ticks={ticks} (expected {}), skipped ticks={}, handled={handled} ({:.1}/tick, bound 16/tick = {bound}), kernel drops={}",
-        FLOOD_S * 50,
+        "flood: ticks={ticks} in {elapsed:.2} s (expected {:.0}), skipped ticks={}, handled={handled} ({:.1}/tick, bound 16/tick = {bound}), kernel drops={}",
+        elapsed * 50.0,
         during.skipped - before.skipped,
         handled as f64 / ticks.max(1) as f64,
         drops_after - drops_before
@@ -654,8 +666,9 @@ fn flood_keeps_the_loop_period_and_memory_flat() {
         base.len()
     );
     println!(
-        "flood: RSS before={rss_before} kB during={rss_during} kB after={rss_after} kB; valid tracks accepted during flood={}",
-        during.accepted - before.accepted
+        "flood: RSS before={rss_before} kB during={rss_during} kB after={rss_after} kB; valid tracks accepted during the flood={} of {} sent in the whole test",
+        during.accepted - before.accepted,
+        valid_sent.lock().unwrap()
     );
     println!(
         "flood: following again after the flood: {following_after} telemetry cycles (status following, target seen); total accepted after {}",
@@ -675,8 +688,12 @@ fn flood_keeps_the_loop_period_and_memory_flat() {
         "the flood did not saturate the drain ({handled} of {bound}): the test proves nothing{ctx}"
     );
     assert!(
-        ticks >= FLOOD_S * 50 - 60 && ticks <= FLOOD_S * 50 + 60,
-        "period not kept: {ticks} ticks in ~{FLOOD_S} s{ctx}"
+        (ticks as f64 - elapsed * 50.0).abs() <= 10.0,
+        "period not kept: {ticks} ticks in {elapsed:.2} s{ctx}"
+    );
+    assert_eq!(
+        during.skipped, before.skipped,
+        "ticks skipped during the flood{ctx}"
     );
     assert!(
         cycles_during >= 80,
@@ -694,5 +711,4 @@ fn flood_keeps_the_loop_period_and_memory_flat() {
         following_after >= 5,
         "not following again after the flood{ctx}"
     );
-    let _ = valid_sent;
 }
