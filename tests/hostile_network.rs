@@ -645,6 +645,11 @@ fn flood_keeps_the_loop_period_and_memory_flat() {
         percentile(&mut fl, 0.99),
         fl.iter().copied().max().unwrap_or(0),
     );
+    let reacting_during = telemetry
+        .iter()
+        .filter(|(t, _)| *t >= t_flood && *t < flood_end)
+        .filter(|(_, m)| m.reaction != 0)
+        .count();
     let following_after = telemetry
         .iter()
         .filter(|(t, _)| *t > flood_end + Duration::from_secs(1))
@@ -671,7 +676,7 @@ fn flood_keeps_the_loop_period_and_memory_flat() {
         valid_sent.lock().unwrap()
     );
     println!(
-        "flood: following again after the flood: {following_after} telemetry cycles (status following, target seen); total accepted after {}",
+        "flood: cycles with a watchdog reaction during the flood: {reacting_during} of {cycles_during}; following again after the flood: {following_after} telemetry cycles (status following, target seen); total accepted after {}",
         after.accepted
     );
     let ctx = format!("\nlog tail:\n{}", {
