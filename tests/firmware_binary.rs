@@ -131,3 +131,91 @@ fn binary_follows_over_loopback_and_rejects_forgeries() {
     );
     assert!(msgs.last().unwrap().rejected >= 1);
 }
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_adap-rpf"))
+}
+
+#[test]
+fn command_line_and_configuration_errors_are_clear() {
+    let out = bin().arg("--help").output().unwrap();
+    assert!(out.status.success());
+    let help = String::from_utf8_lossy(&out.stdout);
+    for flag in [
+        "--config",
+        "--can-iface",
+        "--listen",
+        "--dry-run",
+        "--telemetry",
+        "--key-file",
+        "--rt",
+    ] {
+        assert!(help.contains(flag), "--help lists {flag}");
+    }
+    let out = bin().arg("--frobnicate").output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--frobnicate"));
+    let out = bin().args(["--listen"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+
+    let dir = std::env::temp_dir().join(format!("adap-rpf-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let key = dir.join("key");
+    std::fs::write(&key, KEY_HEX).unwrap();
+    let cfg = dir.join("bad.toml");
+    let check = |text: &str| {
+        std::fs::write(&cfg, text).unwrap();
+        let out = bin()
+            .arg("--config")
+            .arg(&cfg)
+            .arg("--key-file")
+            .arg(&key)
+            .arg("--check-config")
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    assert_eq!(check("").0, Some(0));
+    let (code, err) = check("[watchdog]\ntrack_timeout_ms = 5\n");
+    assert_eq!(code, Some(2));
+    assert!(err.contains("watchdog.track_timeout_ms"), "{err}");
+    let (code, err) = check("[planner.mppi]\nsamples = 100000\n");
+    assert_eq!(code, Some(2));
+    assert!(err.contains("planner.mppi.samples"), "{err}");
+    let (code, err) = check("[wire]\nlisten = 5\n");
+    assert_eq!(code, Some(2));
+    assert!(err.contains("listen"), "{err}");
+    let (code, err) = check("[drive]\nspeed = 1\n");
+    assert_eq!(code, Some(2));
+    assert!(err.contains("speed"), "{err}");
+    std::fs::write(&key, "not hex").unwrap();
+    let (code, err) = check("");
+    assert_eq!(code, Some(2));
+    assert!(err.contains("key file"), "{err}");
+    // --print-config output is a valid configuration.
+    let out = bin().arg("--print-config").output().unwrap();
+    std::fs::write(&key, KEY_HEX).unwrap();
+    assert_eq!(check(&String::from_utf8_lossy(&out.stdout)).0, Some(0));
+    // --rt as a non-permitted user would fail with a clear message; as root it works. A
+    // missing CAN interface is not fatal: the loop runs, logs it, and stops on --run-for.
+    let out = bin()
+        .args([
+            "--can-iface",
+            "adaprpf-none0",
+            "--listen",
+            "127.0.0.1:0",
+            "--run-for",
+            "0.3",
+        ])
+        .arg("--key-file")
+        .arg(&key)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("can: cannot open on adaprpf-none0"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

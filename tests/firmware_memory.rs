@@ -9,8 +9,8 @@ use std::mem::size_of;
 
 #[test]
 fn firmware_memory_table_matches_size_of() {
-    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/firmware.md"))
-        .unwrap();
+    let doc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/firmware.md")).unwrap();
     let rows = [
         ("`TrackMsg`", size_of::<TrackMsg>()),
         ("`Receiver`", size_of::<Receiver>()),
@@ -39,4 +39,3 @@ fn firmware_memory_table_matches_size_of() {
         assert_eq!(stated, bytes, "{name}\n{report}");
     }
 }
-

@@ -177,7 +177,10 @@ pub fn emit<E>(
     out[3] = kind.code();
     out[4..12].copy_from_slice(&seq.to_le_bytes());
     out[12..20].copy_from_slice(&timestamp_us.to_le_bytes());
-    let n = body(&mut out[HEADER_LEN..cap - TAG_LEN]).map_err(EmitError::Body)?;
+    let room = cap - TAG_LEN - HEADER_LEN;
+    let n = body(&mut out[HEADER_LEN..cap - TAG_LEN])
+        .map_err(EmitError::Body)?
+        .min(room);
     let end = HEADER_LEN + n;
     let tag = key.tag(&out[..end]);
     out[end..end + TAG_LEN].copy_from_slice(&tag);
