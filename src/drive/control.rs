@@ -162,6 +162,8 @@ pub struct DriverCounters {
     pub clears_sent: u32,
     /// Motion commands that had to be clamped.
     pub clamped: u32,
+    /// 0x111 frames from another sender seen on the bus (SocketCAN does not return our own).
+    pub foreign_commands: u32,
 }
 
 /// The Scout Mini driver: feed it frames, tick it at 50 Hz.
@@ -271,7 +273,13 @@ impl Driver {
         }
         match fb {
             Feedback::LegacyV1(_) => self.set(ControlState::LegacyFirmware),
-            Feedback::MotionCommandEcho(_) => return Ok(fb),
+            Feedback::MotionCommandEcho(_) => {
+                if self.counters.foreign_commands == 0 {
+                    log::warn!("drive: another node sends motion commands (0x111) on this bus");
+                }
+                self.counters.foreign_commands = self.counters.foreign_commands.saturating_add(1);
+                return Ok(fb);
+            }
             Feedback::System(s) => {
                 self.last_feedback = Some(now);
                 self.system = Some(s);
@@ -556,6 +564,13 @@ mod tests {
             .on_frame(t(0), &CanFrame::from_parts(0x211, &[0]).unwrap())
             .is_err());
         assert_eq!((d.counters.unknown, d.counters.short), (1, 1));
+        d.on_frame(t(0), &CanFrame::new(0x111, [0; 8])).unwrap();
+        assert_eq!(d.counters.foreign_commands, 1);
+        assert_eq!(
+            d.feedback_age_us(t(0)),
+            None,
+            "a command is not robot feedback"
+        );
         assert_eq!(d.state(), ControlState::WaitingForRobot);
         d.on_frame(t(0), &CanFrame::new(0x264, [0, 0, 0, 0, 0, 0x24, 0, 0]))
             .unwrap();

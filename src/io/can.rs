@@ -226,6 +226,24 @@ mod tests {
     }
 
     #[test]
+    fn an_existing_non_can_interface_is_handled() {
+        // `lo` exists: here socket(AF_CAN) itself fails (EAFNOSUPPORT); with SocketCAN in
+        // the kernel, binding a CAN socket to it may fail or succeed. Never a panic.
+        let mut bus = SocketCanBus::new("lo", 100);
+        match bus.try_open(Instant::from_millis(0)) {
+            Err(e) if e.raw_os_error() == Some(libc::EAFNOSUPPORT) => {
+                assert!(hint(&e).contains("SocketCAN"));
+                assert_eq!(bus.counters.open_failures, 1);
+            }
+            Err(_) => assert_eq!(bus.counters.open_failures, 1),
+            Ok(()) => {
+                let _ = bus.recv();
+                let _ = bus.send(&CanFrame::new(0x111, [0; 8]));
+            }
+        }
+    }
+
+    #[test]
     fn hints_name_the_cause() {
         let e = std::io::Error::from_raw_os_error(libc::EAFNOSUPPORT);
         assert!(hint(&e).contains("SocketCAN"));
