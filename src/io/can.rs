@@ -98,8 +98,11 @@ impl SocketCanBus {
             Ok(s) => {
                 self.sock = Some(s);
                 self.counters.opens += 1;
-                self.last_problem = None;
-                log::info!("can: {} open", self.iface);
+                // While a problem persists (e.g. a downed interface that opens but cannot
+                // send), reopening stays quiet; the first successful send logs recovery.
+                if self.last_problem.is_none() {
+                    log::info!("can: {} open", self.iface);
+                }
                 Ok(())
             }
             Err(e) => {
