@@ -98,8 +98,11 @@ impl SocketCanBus {
             Ok(s) => {
                 self.sock = Some(s);
                 self.counters.opens += 1;
-                self.last_problem = None;
-                log::info!("can: {} open", self.iface);
+                // While a problem persists (e.g. a downed interface that opens but cannot
+                // send), reopening stays quiet; the first successful send logs recovery.
+                if self.last_problem.is_none() {
+                    log::info!("can: {} open", self.iface);
+                }
                 Ok(())
             }
             Err(e) => {
@@ -223,6 +226,24 @@ mod tests {
         bus.service(Instant::from_millis(100));
         assert_eq!(bus.counters.open_failures, 2);
         assert_eq!(bus.counters.tx_failures, 1);
+    }
+
+    #[test]
+    fn an_existing_non_can_interface_is_handled() {
+        // `lo` exists: here socket(AF_CAN) itself fails (EAFNOSUPPORT); with SocketCAN in
+        // the kernel, binding a CAN socket to it may fail or succeed. Never a panic.
+        let mut bus = SocketCanBus::new("lo", 100);
+        match bus.try_open(Instant::from_millis(0)) {
+            Err(e) if e.raw_os_error() == Some(libc::EAFNOSUPPORT) => {
+                assert!(hint(&e).contains("SocketCAN"));
+                assert_eq!(bus.counters.open_failures, 1);
+            }
+            Err(_) => assert_eq!(bus.counters.open_failures, 1),
+            Ok(()) => {
+                let _ = bus.recv();
+                let _ = bus.send(&CanFrame::new(0x111, [0; 8]));
+            }
+        }
     }
 
     #[test]
