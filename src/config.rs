@@ -184,7 +184,7 @@ impl Default for SampleConfig {
 pub struct MppiConfig {
     /// Rollouts per cycle K, ≤ [`MAX_SAMPLES`] (reference 500).
     pub samples: usize,
-    /// Temperature λ (reference 1.0).
+    /// Temperature λ (reference 1.0; default 10, see the README).
     pub lambda: f32,
     /// Standard deviation of the linear-velocity perturbation, m/s (reference √2).
     pub std_v: f32,
@@ -220,7 +220,7 @@ impl Default for MppiConfig {
     fn default() -> Self {
         Self {
             samples: 500,
-            lambda: 1.0,
+            lambda: 10.0,
             std_v: core::f32::consts::SQRT_2,
             std_omega: 0.894_427_2,
             w_goal: 1.0,
@@ -229,8 +229,8 @@ impl Default for MppiConfig {
             d_safe: 1.2,
             target_clearance: 0.8,
             w_target: 4.0,
-            collision_radius: 0.0,
-            w_collision: 0.0,
+            collision_radius: 1.0,
+            w_collision: 300.0,
             body_offset: 0.0,
             seed: 0x5eed_ada9,
         }
@@ -388,6 +388,16 @@ fn ordered(field: &'static str, lo: f32, hi: f32) -> Result<(), ConfigError> {
 }
 
 impl PlannerConfig {
+    /// The paper's / reference implementation's configuration: λ = 1 and no collision
+    /// keep-out (the defaults differ there; see the README).
+    pub fn paper() -> Self {
+        let mut c = Self::default();
+        c.mppi.lambda = 1.0;
+        c.mppi.collision_radius = 0.0;
+        c.mppi.w_collision = 0.0;
+        c
+    }
+
     /// Checks every field; the first problem found is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
         positive("dt", self.dt)?;

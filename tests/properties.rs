@@ -114,35 +114,25 @@ proptest! {
 #[test]
 fn pedestrian_on_the_goal_trajectory_is_avoided() {
     let cfg = PlannerConfig::default();
-    // Target walks +x at 1 m/s from (3, 0); the robot is at the origin facing +x.
-    let spot = |p: &Planner| {
-        let d = p.diagnostics();
-        d.goals[d.steps / 2]
-    };
     let clearance = |p: &Planner, q: Vec2| {
         p.mppi().optimal[..=cfg.horizon.min(MAX_HORIZON)]
             .iter()
             .map(|s| (Vec2::new(s.x, s.y) - q).norm())
             .fold(f32::MAX, f32::min)
     };
-    let free = walk(
-        cfg,
-        (3.0, 0.0),
-        (1.0, 0.0),
-        Pose2::new(0.0, 0.0, 0.0),
-        &[],
-        10,
-    );
-    let q = spot(&free);
+    // Target walks +x at 1 m/s from (3, 0); the robot is at the origin facing +x.
+    let start = Pose2::new(0.0, 0.0, 0.0);
+    let free = walk(cfg, (3.0, 0.0), (1.0, 0.0), start, &[], 10);
+    // The goal point the free optimal rollout passes closest to.
+    let d = free.diagnostics();
+    let q = d.goals[..d.steps]
+        .iter()
+        .copied()
+        .min_by(|a, b| clearance(&free, *a).total_cmp(&clearance(&free, *b)))
+        .unwrap();
     let without = clearance(&free, q);
-    let blocked = walk(
-        cfg,
-        (3.0, 0.0),
-        (1.0, 0.0),
-        Pose2::new(0.0, 0.0, 0.0),
-        &[PersonObs::new(2, q.x, q.y)],
-        10,
-    );
+    let ped = [PersonObs::new(2, q.x, q.y)];
+    let blocked = walk(cfg, (3.0, 0.0), (1.0, 0.0), start, &ped, 10);
     let with = clearance(&blocked, q);
     println!("optimal rollout's closest approach to the spot: {without:.2} m free, {with:.2} m with a pedestrian there");
     assert!(
@@ -153,6 +143,7 @@ fn pedestrian_on_the_goal_trajectory_is_avoided() {
         with > without + 0.3,
         "the rollout must keep clear ({with} vs {without})"
     );
+    assert!(with > 0.75, "no contact: centre distance {with} m");
 }
 
 /// Same inputs and seed → bit-identical output, cycle after cycle.
