@@ -186,6 +186,9 @@ pub struct MppiConfig {
     pub samples: usize,
     /// Temperature λ (reference 1.0; default 10, see the README).
     pub lambda: f32,
+    /// Weight γ of the MPPI control-cost term γ·Uᵀ Σ⁻¹ ε (Williams et al. use γ = λ; the
+    /// reference's λ is 1.0, so its γ is 1.0; Nav2 separates the two as we do).
+    pub gamma: f32,
     /// Standard deviation of the linear-velocity perturbation, m/s (reference √2).
     pub std_v: f32,
     /// Standard deviation of the angular-velocity perturbation, rad/s (reference √0.8).
@@ -221,6 +224,7 @@ impl Default for MppiConfig {
         Self {
             samples: 500,
             lambda: 10.0,
+            gamma: 1.0,
             std_v: core::f32::consts::SQRT_2,
             std_omega: 0.894_427_2,
             w_goal: 1.0,
@@ -452,6 +456,7 @@ impl PlannerConfig {
         let m = &self.mppi;
         count("mppi.samples", m.samples, MAX_SAMPLES)?;
         positive("mppi.lambda", m.lambda)?;
+        non_negative("mppi.gamma", m.gamma)?;
         positive("mppi.std_v", m.std_v)?;
         positive("mppi.std_omega", m.std_omega)?;
         non_negative("mppi.w_goal", m.w_goal)?;

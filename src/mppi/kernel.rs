@@ -32,6 +32,8 @@ pub struct Params {
     pub dt: f32,
     /// Temperature λ.
     pub lambda: f32,
+    /// Weight γ of the control-cost term.
+    pub gamma: f32,
     /// Noise standard deviations.
     pub std: (f32, f32),
     /// 1/σ².
@@ -60,6 +62,7 @@ impl Params {
             steps,
             dt: cfg.dt,
             lambda: m.lambda,
+            gamma: m.gamma,
             std: (m.std_v, m.std_omega),
             inv_var: (1.0 / (m.std_v * m.std_v), 1.0 / (m.std_omega * m.std_omega)),
             limits: (l.v_min, l.v_max, l.omega_min, l.omega_max),
@@ -211,7 +214,7 @@ impl Scratch {
                     ss[l] = ns;
                     cost[l] += p.w_goal * goal_cost(nx - g.x, ny - g.y)
                         + p.w_u * effort(v, w)
-                        + control_cost(p.lambda, u, (v - u.0, w - u.1), p.inv_var);
+                        + control_cost(p.gamma, u, (v - u.0, w - u.1), p.inv_var);
                     lo_x[l] = lo_x[l].min(nx);
                     lo_y[l] = lo_y[l].min(ny);
                     hi_x[l] = hi_x[l].max(nx);

@@ -46,10 +46,10 @@ pub fn effort(v: f32, omega: f32) -> f32 {
 }
 
 /// The MPPI importance-sampling control cost of one step (Williams et al. 2017):
-/// λ·Uᵀ Σ⁻¹ ε with Σ = diag(σ_v², σ_ω²), given `inv_var` = (1/σ_v², 1/σ_ω²).
+/// γ·Uᵀ Σ⁻¹ ε with Σ = diag(σ_v², σ_ω²), given `inv_var` = (1/σ_v², 1/σ_ω²).
 #[inline(always)]
-pub fn control_cost(lambda: f32, u: (f32, f32), eps: (f32, f32), inv_var: (f32, f32)) -> f32 {
-    lambda * (u.0 * eps.0 * inv_var.0 + u.1 * eps.1 * inv_var.1)
+pub fn control_cost(gamma: f32, u: (f32, f32), eps: (f32, f32), inv_var: (f32, f32)) -> f32 {
+    gamma * (u.0 * eps.0 * inv_var.0 + u.1 * eps.1 * inv_var.1)
 }
 
 #[cfg(test)]
