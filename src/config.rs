@@ -186,8 +186,8 @@ pub struct MppiConfig {
     pub samples: usize,
     /// Temperature λ (reference 1.0; default 10, see the README).
     pub lambda: f32,
-    /// Weight γ of the MPPI control-cost term γ·Uᵀ Σ⁻¹ ε (Williams et al. use γ = λ; the
-    /// reference's λ is 1.0, so its γ is 1.0; Nav2 separates the two as we do).
+    /// Weight γ of the MPPI control-cost term γ·Uᵀ Σ⁻¹ ε (Williams et al. use γ = λ, as
+    /// the default does; the reference's λ = γ = 1; Nav2 separates the two).
     pub gamma: f32,
     /// Standard deviation of the linear-velocity perturbation, m/s (reference √2).
     pub std_v: f32,
@@ -224,7 +224,7 @@ impl Default for MppiConfig {
         Self {
             samples: 500,
             lambda: 10.0,
-            gamma: 1.0,
+            gamma: 10.0,
             std_v: core::f32::consts::SQRT_2,
             std_omega: 0.894_427_2,
             w_goal: 1.0,
@@ -397,6 +397,7 @@ impl PlannerConfig {
     pub fn paper() -> Self {
         let mut c = Self::default();
         c.mppi.lambda = 1.0;
+        c.mppi.gamma = 1.0;
         c.mppi.collision_radius = 0.0;
         c.mppi.w_collision = 0.0;
         c
