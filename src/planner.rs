@@ -86,14 +86,7 @@ impl Diagnostics {
             target_extrapolated: false,
             goals: [Vec2::new(0.0, 0.0); MAX_HORIZON],
             steps: 0,
-            tracks: UpdateReport {
-                accepted: 0,
-                dropped_capacity: 0,
-                dropped_duplicate: 0,
-                dropped_invalid: 0,
-                dropped_stale: 0,
-                expired: 0,
-            },
+            tracks: UpdateReport::ZERO,
             people: 0,
             mppi: MppiStats {
                 samples: 0,
@@ -300,32 +293,28 @@ impl Planner {
         self.diag.steps = steps;
 
         // Prediction-aware MPPI (Sec. III-C).
+        // Per person an encroachment zone (Eq. 14; the target's own clearance for the
+        // target) and the collision zone (the followed person is a person too). The kernel
+        // skips zones of zero radius or weight. Capacity 2 × MAX_PEOPLE: pushes cannot fail.
+        let m = &cfg.mppi;
         let mut keepouts: heapless::Vec<KeepOut<'_>, MAX_KEEPOUTS> = heapless::Vec::new();
-        for j in mppi_preds.pedestrians() {
+        for j in 0..mppi_preds.len {
+            let path = &mppi_preds.path[j];
+            let (radius, weight) = if j == target {
+                (m.target_clearance, m.w_target)
+            } else {
+                (m.d_safe, m.w_enc)
+            };
             let _ = keepouts.push(KeepOut {
-                path: &mppi_preds.path[j],
-                radius: cfg.mppi.d_safe,
-                weight: cfg.mppi.w_enc,
+                path,
+                radius,
+                weight,
             });
-            if cfg.mppi.collision_radius > 0.0 && cfg.mppi.w_collision > 0.0 {
-                let _ = keepouts.push(KeepOut {
-                    path: &mppi_preds.path[j],
-                    radius: cfg.mppi.collision_radius,
-                    weight: cfg.mppi.w_collision,
-                });
-            }
-        }
-        let _ = keepouts.push(KeepOut {
-            path: &mppi_preds.path[target],
-            radius: cfg.mppi.target_clearance,
-            weight: cfg.mppi.w_target,
-        });
-        if cfg.mppi.collision_radius > 0.0 && cfg.mppi.w_collision > 0.0 {
-            // The followed person is a person too: never drive into them.
+            let (radius, weight) = (m.collision_radius, m.w_collision);
             let _ = keepouts.push(KeepOut {
-                path: &mppi_preds.path[target],
-                radius: cfg.mppi.collision_radius,
-                weight: cfg.mppi.w_collision,
+                path,
+                radius,
+                weight,
             });
         }
         let cmd = self

@@ -90,6 +90,16 @@ pub struct UpdateReport {
 pub type TrackStats = UpdateReport;
 
 impl UpdateReport {
+    /// Nothing done.
+    pub const ZERO: UpdateReport = UpdateReport {
+        accepted: 0,
+        dropped_capacity: 0,
+        dropped_duplicate: 0,
+        dropped_invalid: 0,
+        dropped_stale: 0,
+        expired: 0,
+    };
+
     fn add(&mut self, o: &UpdateReport) {
         self.accepted = self.accepted.saturating_add(o.accepted);
         self.dropped_capacity = self.dropped_capacity.saturating_add(o.dropped_capacity);
@@ -120,14 +130,7 @@ impl TrackTable {
         Self {
             tracks: heapless::Vec::new(),
             max_unseen_micros: 1_000_000,
-            stats: UpdateReport {
-                accepted: 0,
-                dropped_capacity: 0,
-                dropped_duplicate: 0,
-                dropped_invalid: 0,
-                dropped_stale: 0,
-                expired: 0,
-            },
+            stats: UpdateReport::ZERO,
         }
     }
 
