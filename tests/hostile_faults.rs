@@ -288,6 +288,25 @@ fn bus_off_is_counted_and_the_robot_is_stopped() {
     r.run(1500);
     assert_eq!(r.fw.driver().state(), ControlState::InControl);
     assert!(r.sent_v() > 0.5, "resumes after the bus returns");
+    // A shorter outage (600 ms: the robot's own 500 ms command timeout has stopped it):
+    // the first command after the bus returns continues the watchdog's ramp from its last
+    // command, not from standstill. Measured, for docs/hostile.md.
+    r.bus.bus_off = true;
+    r.run(600);
+    let during = r.sent_v();
+    r.bus.bus_off = false;
+    let mut first = None;
+    for _ in 0..10 {
+        r.tick();
+        if first.is_none() && r.bus.failed == r.fw.counters.can_send_failures as u64 {
+            first = Some(r.sent_v());
+        }
+    }
+    println!(
+        "bus-off 600 ms: last command during the outage v {during:.3}, first delivered after it v {:.3}",
+        first.unwrap_or(f32::NAN)
+    );
+    assert!(first.is_some_and(|v| v > 0.0 && v < 1.2));
 }
 
 #[test]
