@@ -108,8 +108,11 @@ fuzz_target!(|steps: Vec<Step>| {
                 .expect("a tick is due every 20 ms");
                 ms += 20;
                 let state = fw.driver().state();
-                let motion: Vec<&CanFrame> =
-                    can.sent.iter().filter(|f| f.id == id::MOTION_COMMAND).collect();
+                let motion: Vec<&CanFrame> = can
+                    .sent
+                    .iter()
+                    .filter(|f| f.id == id::MOTION_COMMAND)
+                    .collect();
                 for f in can.sent.iter() {
                     assert!(
                         f.id == id::MOTION_COMMAND || f.id == id::CONTROL_MODE,
@@ -132,7 +135,9 @@ fuzz_target!(|steps: Vec<Step>| {
                 if state != ControlState::InControl {
                     assert_eq!((v, w), (0, 0), "zero unless in control ({state:?})");
                 }
-                assert!(v >= (lim.v_min * 1000.0) as i32 - 1 && v <= (lim.v_max * 1000.0) as i32 + 1);
+                assert!(
+                    v >= (lim.v_min * 1000.0) as i32 - 1 && v <= (lim.v_max * 1000.0) as i32 + 1
+                );
                 assert!(w.abs() <= (lim.omega_max * 1000.0) as i32 + 1);
                 let dv = (v - prev.0).abs();
                 let dw = (w - prev.1).abs();
@@ -140,7 +145,10 @@ fuzz_target!(|steps: Vec<Step>| {
                     assert!(dv as f32 <= stop_decel * 20.0 + 2.0, "jump {prev:?} -> {v}");
                 }
                 if w != 0 {
-                    assert!(dw as f32 <= stop_decel_w * 20.0 + 2.0, "jump {prev:?} -> {w}");
+                    assert!(
+                        dw as f32 <= stop_decel_w * 20.0 + 2.0,
+                        "jump {prev:?} -> {w}"
+                    );
                 }
                 prev = (v, w);
             }

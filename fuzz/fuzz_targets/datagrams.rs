@@ -89,7 +89,10 @@ fuzz_target!(|input: Vec<Dgram>| {
             };
         assert_eq!(got.is_ok(), expect, "{d:?} -> {got:?}");
         if let Ok(r) = got {
-            assert_eq!((r.kind, r.seq, r.timestamp_us, r.age_us), (kind, seq, ts, age));
+            assert_eq!(
+                (r.kind, r.seq, r.timestamp_us, r.age_us),
+                (kind, seq, ts, age)
+            );
             models[w].seen.insert(seq);
             models[w].last_ts = Some(ts);
             rx.tracks().check().expect("kept tracks are valid");

@@ -64,6 +64,9 @@ fuzz_target!(|cycles: Vec<Cycle>| {
         let v = out.command;
         assert!(v.v.is_finite() && v.omega.is_finite(), "{out:?} for {c:?}");
         assert!((lim.v_min..=lim.v_max).contains(&v.v), "{out:?} for {c:?}");
-        assert!((lim.omega_min..=lim.omega_max).contains(&v.omega), "{out:?} for {c:?}");
+        assert!(
+            (lim.omega_min..=lim.omega_max).contains(&v.omega),
+            "{out:?} for {c:?}"
+        );
     }
 });

@@ -5,7 +5,9 @@ use adap_rpf::wire::TelemetryMsg;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(m) = TelemetryMsg::parse(data) else { return };
+    let Ok(m) = TelemetryMsg::parse(data) else {
+        return;
+    };
     let mut buf = [0u8; 4096];
     let len = m.emit(&mut buf).expect("an accepted message re-encodes");
     let back = TelemetryMsg::parse(&buf[..len]).expect("round trip");
