@@ -1,5 +1,5 @@
 //! The people-tracks message (kind 1): robot pose, target id, up to
-//! [`MAX_PEOPLE`](crate::capacity::MAX_PEOPLE) tracks.
+//! [`crate::capacity::MAX_PEOPLE`] tracks.
 
 use super::{all_finite, decode_body, encode_body, BodyError};
 use crate::capacity::MAX_PEOPLE;
