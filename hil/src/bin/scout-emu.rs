@@ -1,0 +1,5 @@
+//! placeholder
+fn main() {
+    eprintln!("not implemented yet");
+    std::process::exit(2);
+}

@@ -1,0 +1,5 @@
+//! Shared pieces of the hardware-in-the-loop rig: CAN helpers, the emulator's control
+//! protocol, statistics. The Scout Mini frame layouts and the wire messages themselves come
+//! from the library (`adap_rpf::drive`, `adap_rpf::wire`), never from copies here.
+
+pub mod can;
