@@ -3,3 +3,6 @@
 //! from the library (`adap_rpf::drive`, `adap_rpf::wire`), never from copies here.
 
 pub mod can;
+pub mod codec;
+pub mod emu;
+pub mod rig;

@@ -1,5 +1,292 @@
-//! placeholder
+//! scout-emu: an emulated AgileX Scout Mini on a SocketCAN interface.
+//!
+//! Usage: scout-emu [--iface vcan0] [--ctl 127.0.0.1:47100] [--x X --y Y --th TH]
+//!
+//! Speaks CAN protocol v2 like the robot (see hil/README.md): starts in standby, moves only
+//! after 0x421 = 0x01, stops by itself 500 ms after the last 0x111, sends 0x211 every
+//! 100 ms and 0x221, 0x311, 0x251..0x254, 0x261..0x264 every 20 ms.
+//! Control channel: one text command per UDP datagram on --ctl, one reply datagram:
+//!   state | estop on|off | rc on|off | fault HEX | reboot | pose X Y TH | quit
+
+use hil::can;
+use hil::codec;
+use hil::emu::{Params, Robot};
+use socketcan::{CanSocket, EmbeddedFrame, Socket};
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+struct Args {
+    iface: String,
+    ctl: String,
+    pose: (f64, f64, f64),
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut a = Args {
+        iface: "vcan0".into(),
+        ctl: "127.0.0.1:47100".into(),
+        pose: (0.0, 0.0, 0.0),
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(k) = it.next() {
+        let mut val = || it.next().ok_or(format!("{k} needs a value"));
+        let num = |s: String| s.parse::<f64>().map_err(|e| format!("{k}: {e}"));
+        match k.as_str() {
+            "--iface" => a.iface = val()?,
+            "--ctl" => a.ctl = val()?,
+            "--x" => a.pose.0 = num(val()?)?,
+            "--y" => a.pose.1 = num(val()?)?,
+            "--th" => a.pose.2 = num(val()?)?,
+            "-h" | "--help" => {
+                println!("usage: scout-emu [--iface vcan0] [--ctl 127.0.0.1:47100] [--x X --y Y --th TH]");
+                std::process::exit(0);
+            }
+            _ => return Err(format!("unknown argument {k}")),
+        }
+    }
+    Ok(a)
+}
+
+struct Emu {
+    robot: Robot,
+    sock: CanSocket,
+    tx_errors: u64,
+    rx_errors: u64,
+    last_err: String,
+    counter_fast: u8,
+}
+
+impl Emu {
+    fn send(&mut self, id: u16, data: &[u8; 8]) {
+        let Some(f) = can::frame(id, data) else {
+            return;
+        };
+        if let Err(e) = self.sock.write_frame(&f) {
+            self.tx_errors += 1;
+            self.last_err = format!("tx 0x{id:03x}: {e}");
+        }
+    }
+
+    fn send_system_state(&mut self) {
+        let r = &self.robot;
+        let d = codec::system_state(
+            r.vehicle_state(),
+            r.mode() as u8,
+            264,
+            r.error_code,
+            r.counter_211,
+        );
+        self.robot.counter_211 = self.robot.counter_211.wrapping_add(1);
+        self.send(0x211, &d);
+    }
+
+    fn send_fast(&mut self) {
+        let r = &self.robot;
+        let motion = codec::motion_state(r.v, r.w);
+        let odo = codec::odometry(r.odo_l, r.odo_r);
+        let (vl, vr) = r.wheel_speeds();
+        // motor 1 front-right, 2 front-left, 3 rear-left, 4 rear-right
+        let wheel = [vr, vl, vl, vr];
+        let pos = [r.odo_r, r.odo_l, r.odo_l, r.odo_r];
+        let drv_bits: u8 = if r.error_code & 0x0100 != 0 { 0x20 } else { 0 };
+        let mut motors = [[0u8; 8]; 8];
+        for i in 0..4 {
+            let rpm = r.rpm(wheel[i]);
+            let amps = 0.5 + 2.0 * wheel[i].abs();
+            motors[i] = codec::motor_high(rpm, amps, r.pulses(pos[i]));
+            motors[4 + i] = codec::motor_low(26.4, 32, 30, drv_bits);
+        }
+        self.send(0x221, &motion);
+        self.send(0x311, &odo);
+        for i in 0..4u16 {
+            self.send(0x251 + i, &motors[i as usize]);
+            self.send(0x261 + i, &motors[4 + i as usize]);
+        }
+        self.counter_fast = self.counter_fast.wrapping_add(1);
+    }
+
+    fn on_frame(&mut self, id: u16, data: &[u8]) {
+        match codec::decode_host(id, data) {
+            Some(codec::HostFrame::Motion { v, w }) => self.robot.on_motion(v, w),
+            Some(codec::HostFrame::Mode(m)) => self.robot.on_mode(m),
+            Some(codec::HostFrame::ClearError(n)) => self.robot.on_clear(n),
+            Some(codec::HostFrame::Other) => {}
+            None => self.robot.counters.rx_bad += 1,
+        }
+    }
+
+    fn control(&mut self, cmd: &str) -> String {
+        let mut w = cmd.split_whitespace();
+        let r = &mut self.robot;
+        match (w.next(), w.next()) {
+            (Some("state"), _) => {
+                let c = r.counters;
+                format!(
+                    "ok t_us={} x={:.4} y={:.4} th={:.4} v={:.4} w={:.4} cmd_v={:.4} cmd_w={:.4} \
+                     mode={} vstate={} estop={} rc={} err=0x{:04x} rebooting={} protection={} \
+                     cmd_age_ms={:.1} rx_motion={} accepted={} ignored={} rx_mode={} enable={} \
+                     enable_ignored={} clear={} bad={} timeouts={} boots={} max_speed={:.3} \
+                     tx_errors={} rx_errors={}",
+                    r.now_us,
+                    r.x,
+                    r.y,
+                    r.th,
+                    r.v,
+                    r.w,
+                    r.commanded().0,
+                    r.commanded().1,
+                    r.mode() as u8,
+                    r.vehicle_state(),
+                    r.estop as u8,
+                    r.rc as u8,
+                    r.error_code,
+                    r.is_rebooting() as u8,
+                    r.in_protection() as u8,
+                    r.cmd_age_ms().unwrap_or(-1.0),
+                    c.rx_motion,
+                    c.rx_motion_accepted,
+                    c.rx_motion_ignored,
+                    c.rx_mode,
+                    c.rx_enable,
+                    c.rx_enable_ignored,
+                    c.rx_clear,
+                    c.rx_bad,
+                    c.timeouts,
+                    r.boots,
+                    r.max_speed_seen,
+                    self.tx_errors,
+                    self.rx_errors,
+                )
+            }
+            (Some("estop"), Some(v @ ("on" | "off"))) => {
+                r.set_estop(v == "on");
+                "ok".into()
+            }
+            (Some("rc"), Some(v @ ("on" | "off"))) => {
+                r.set_rc(v == "on");
+                "ok".into()
+            }
+            (Some("fault"), Some(code)) => {
+                match u16::from_str_radix(code.trim_start_matches("0x"), 16) {
+                    Ok(c) => {
+                        r.error_code = c;
+                        "ok".into()
+                    }
+                    Err(e) => format!("err fault code: {e}"),
+                }
+            }
+            (Some("reboot"), _) => {
+                r.reboot();
+                "ok".into()
+            }
+            (Some("pose"), Some(x)) => {
+                let vals: Vec<f64> = std::iter::once(x)
+                    .chain(w)
+                    .filter_map(|s| s.parse().ok())
+                    .collect();
+                if vals.len() == 3 && vals.iter().all(|v| v.is_finite()) {
+                    r.x = vals[0];
+                    r.y = vals[1];
+                    r.th = vals[2];
+                    "ok".into()
+                } else {
+                    "err pose needs X Y TH".into()
+                }
+            }
+            (Some("quit"), _) => "ok bye".into(),
+            _ => format!("err unknown command '{}'", cmd.trim()),
+        }
+    }
+}
+
+fn run(a: Args) -> Result<(), String> {
+    let sock = can::open(&a.iface, Duration::from_millis(1)).map_err(|e| e.to_string())?;
+    let ctl = UdpSocket::bind(&a.ctl).map_err(|e| format!("bind control {}: {e}", a.ctl))?;
+    ctl.set_nonblocking(true).map_err(|e| e.to_string())?;
+    let t0 = Instant::now();
+    let now = || t0.elapsed().as_micros() as i64;
+    let mut robot = Robot::new(Params::default(), 0);
+    (robot.x, robot.y, robot.th) = a.pose;
+    let mut emu = Emu {
+        robot,
+        sock,
+        tx_errors: 0,
+        rx_errors: 0,
+        last_err: String::new(),
+        counter_fast: 0,
+    };
+    eprintln!("scout-emu: on {} (control {}), standby", a.iface, a.ctl);
+    let mut next_fast = 0i64;
+    let mut next_sys = 0i64;
+    let mut buf = [0u8; 512];
+    loop {
+        // Frames from the host (1 ms read timeout paces the loop).
+        for _ in 0..64 {
+            match emu.sock.read_frame() {
+                Ok(f) => {
+                    emu.robot.step(now());
+                    if let Some(id) = can::std_id(&f) {
+                        emu.on_frame(id, f.data());
+                    }
+                }
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    ) =>
+                {
+                    break
+                }
+                Err(e) => {
+                    emu.rx_errors += 1;
+                    emu.last_err = format!("rx: {e}");
+                    std::thread::sleep(Duration::from_millis(1));
+                    break;
+                }
+            }
+        }
+        let t = now();
+        emu.robot.step(t);
+        while let Ok((n, from)) = ctl.recv_from(&mut buf) {
+            let cmd = String::from_utf8_lossy(&buf[..n]).to_string();
+            let reply = emu.control(&cmd);
+            let _ = ctl.send_to(reply.as_bytes(), from);
+            if cmd.trim() == "quit" {
+                return Ok(());
+            }
+        }
+        if emu.robot.is_rebooting() {
+            next_fast = t;
+            next_sys = t;
+            continue;
+        }
+        if t >= next_fast {
+            emu.send_fast();
+            next_fast += 20_000;
+            if next_fast < t {
+                next_fast = t + 20_000;
+            }
+        }
+        if t >= next_sys {
+            emu.send_system_state();
+            next_sys += 100_000;
+            if next_sys < t {
+                next_sys = t + 100_000;
+            }
+        }
+        if !emu.last_err.is_empty() && emu.tx_errors + emu.rx_errors < 5 {
+            eprintln!("scout-emu: {}", emu.last_err);
+        }
+        emu.last_err.clear();
+    }
+}
+
 fn main() {
-    eprintln!("not implemented yet");
-    std::process::exit(2);
+    match parse_args().and_then(run) {
+        Ok(()) => {}
+        Err(e) => {
+            eprintln!("scout-emu: {e}");
+            std::process::exit(1);
+        }
+    }
 }
