@@ -6,3 +6,4 @@ pub mod can;
 pub mod codec;
 pub mod emu;
 pub mod rig;
+pub mod world;

@@ -13,10 +13,18 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-/// The driver's clock: µs since the driver started (shared by the bus monitor).
+/// CLOCK_MONOTONIC in µs: one clock for the driver, the bus monitor, the crowd world and
+/// the emulator (all processes on the same kernel), so their logs can be lined up.
 pub fn now_us() -> i64 {
-    static T0: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
-    T0.get_or_init(Instant::now).elapsed().as_micros() as i64
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we pass.
+    unsafe {
+        libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
+    }
+    ts.tv_sec as i64 * 1_000_000 + ts.tv_nsec as i64 / 1000
 }
 
 pub fn sleep_ms(ms: u64) {

@@ -1,5 +1,353 @@
-//! placeholder
+//! crowd-world: closes the loop. Runs a scripted crowd, reads the robot's true pose from the
+//! emulator's control channel, and sends the people tracks to the firmware over UDP at
+//! 10 Hz as authenticated `adap_rpf::wire` datagrams. Prints one `T` line per tick and a
+//! `WORLD` summary at the end.
+//!
+//! Usage: crowd-world --key HEX [--to 127.0.0.1:47200] [--emu 127.0.0.1:47100]
+//!        [--scenario straight|turns|stop-go|crowd] [--seed N] [--duration S] [--stop-at S]
+//!        [--hostile RATE]   (also send forged/replayed/stale/malformed datagrams, RATE/s)
+
+use adap_rpf::types::Pose2;
+use adap_rpf::wire::packet::{emit, Kind};
+use adap_rpf::wire::{Key, TrackMsg, WireTrack, MAX_DATAGRAM};
+use hil::rig::{get, now_us, Ctl};
+use hil::world::{self, Rng};
+use std::net::UdpSocket;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+const IN_RANGE: (f64, f64) = (0.45, 3.0);
+/// Robot centre to person centre below this is a collision.
+const COLLISION: f64 = 0.40;
+/// People farther than this from the robot are not in the tracks (sensor range).
+const SENSOR_RANGE: f64 = 8.0;
+
+struct Args {
+    key: String,
+    to: String,
+    emu: String,
+    scenario: String,
+    seed: u64,
+    duration: f64,
+    stop_at: Option<f64>,
+    hostile: f64,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut a = Args {
+        key: String::new(),
+        to: "127.0.0.1:47200".into(),
+        emu: "127.0.0.1:47100".into(),
+        scenario: "straight".into(),
+        seed: 1,
+        duration: 20.0,
+        stop_at: None,
+        hostile: 0.0,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(k) = it.next() {
+        let v = it.next().ok_or(format!("{k} needs a value"))?;
+        let num = |s: &str| s.parse::<f64>().map_err(|e| format!("{k}: {e}"));
+        match k.as_str() {
+            "--key" => a.key = v,
+            "--to" => a.to = v,
+            "--emu" => a.emu = v,
+            "--scenario" => a.scenario = v,
+            "--seed" => a.seed = v.parse().map_err(|e| format!("{k}: {e}"))?,
+            "--duration" => a.duration = num(&v)?,
+            "--stop-at" => a.stop_at = Some(num(&v)?),
+            "--hostile" => a.hostile = num(&v)?,
+            _ => return Err(format!("unknown argument {k}")),
+        }
+    }
+    if a.key.is_empty() {
+        return Err("--key HEX is required".into());
+    }
+    Ok(a)
+}
+
+fn wall_us() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_micros() as i64)
+        .unwrap_or(0)
+}
+
+fn sleep_until(t_us: i64) {
+    let d = t_us - now_us();
+    if d > 0 {
+        std::thread::sleep(Duration::from_micros(d as u64));
+    }
+}
+
+/// Recent genuine datagrams, for the replay attack.
+type Recent = Arc<Mutex<Vec<Vec<u8>>>>;
+
+/// Sends hostile datagrams at `rate`/s until `end_us`; returns counts per kind.
+fn hostile(sock: UdpSocket, key: Key, recent: Recent, rate: f64, end_us: i64) -> [u64; 6] {
+    let forged_key = Key::new(b"not-the-real-key-0123456789").ok();
+    let mut rng = Rng::new(0xBAD);
+    let mut counts = [0u64; 6]; // forged, replayed, stale, future, malformed, send errors
+    let period = (1e6 / rate.max(1.0)) as i64;
+    let mut next = now_us();
+    let mut i = 0u64;
+    let mut buf = [0u8; MAX_DATAGRAM + 64];
+    // A bogus scene: the target 10 m to the left. Accepting it would turn the robot.
+    let mut bogus = TrackMsg::new(Pose2::new(0.0, 0.0, 0.0), Some(1));
+    let _ = bogus.tracks.push(WireTrack::new(1, 0.0, 10.0));
+    while now_us() < end_us {
+        sleep_until(next);
+        next += period;
+        i += 1;
+        let kind = (i % 5) as usize;
+        let n = match kind {
+            0 => match &forged_key {
+                // valid envelope, fresh timestamp, seq far ahead, wrong key
+                Some(fk) => emit(&mut buf, fk, Kind::Tracks, 1_000_000 + i, wall_us(), |b| {
+                    bogus.emit(b)
+                })
+                .unwrap_or(0),
+                None => 0,
+            },
+            1 => {
+                // exact copy of a genuine datagram already delivered
+                let r = recent.lock().map(|v| v.clone()).unwrap_or_default();
+                if r.is_empty() {
+                    0
+                } else {
+                    let p = &r[(rng.uni(0.0, r.len() as f64) as usize).min(r.len() - 1)];
+                    buf[..p.len()].copy_from_slice(p);
+                    p.len()
+                }
+            }
+            2 => emit(
+                &mut buf,
+                &key,
+                Kind::Tracks,
+                2_000_000 + i,
+                wall_us() - 5_000_000,
+                |b| bogus.emit(b),
+            )
+            .unwrap_or(0),
+            3 => emit(
+                &mut buf,
+                &key,
+                Kind::Tracks,
+                3_000_000 + i,
+                wall_us() + 5_000_000,
+                |b| bogus.emit(b),
+            )
+            .unwrap_or(0),
+            _ => {
+                // malformed: random bytes, bad header fields, truncation, signed garbage body
+                let m = (i / 5) % 6;
+                let len = rng.uni(0.0, 200.0) as usize;
+                for b in buf.iter_mut().take(len.max(60)) {
+                    *b = rng.uni(0.0, 256.0) as u8;
+                }
+                match m {
+                    0 => len,
+                    1 => {
+                        buf[0] = b'R';
+                        buf[1] = b'P';
+                        buf[2] = 9; // bad version
+                        60
+                    }
+                    2 => {
+                        buf[0] = b'R';
+                        buf[1] = b'P';
+                        buf[2] = 1;
+                        buf[3] = 77; // bad kind
+                        60
+                    }
+                    3 => {
+                        // genuine datagram, truncated
+                        let r = recent.lock().map(|v| v.last().cloned()).unwrap_or(None);
+                        match r {
+                            Some(p) if p.len() > 10 => {
+                                let k = p.len() - 1 - (rng.uni(0.0, 9.0) as usize);
+                                buf[..k].copy_from_slice(&p[..k]);
+                                k
+                            }
+                            _ => 3,
+                        }
+                    }
+                    4 => {
+                        // correctly signed (the test holds the key) but the body is garbage
+                        emit(
+                            &mut buf,
+                            &key,
+                            Kind::Tracks,
+                            4_000_000 + i,
+                            wall_us(),
+                            |b| {
+                                let k = 17.min(b.len());
+                                for x in b.iter_mut().take(k) {
+                                    *x = 0xff;
+                                }
+                                Ok::<usize, ()>(k)
+                            },
+                        )
+                        .unwrap_or(0)
+                    }
+                    _ => MAX_DATAGRAM + 40, // oversized
+                }
+            }
+        };
+        if n == 0 {
+            continue;
+        }
+        let idx = if kind < 4 { kind } else { 4 };
+        match sock.send(&buf[..n]) {
+            Ok(_) => counts[idx] += 1,
+            Err(_) => counts[5] += 1,
+        }
+    }
+    counts
+}
+
+fn run(a: Args) -> Result<(), String> {
+    let key = Key::from_hex(&a.key).map_err(|e| format!("bad --key: {e:?}"))?;
+    let sc = world::scenario(&a.scenario, a.seed).ok_or(format!(
+        "unknown scenario '{}' (known: {:?})",
+        a.scenario,
+        world::SCENARIOS
+    ))?;
+    let sock = UdpSocket::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
+    sock.connect(&a.to)
+        .map_err(|e| format!("connect {}: {e}", a.to))?;
+    let ctl = Ctl::new(&a.emu)?;
+    let recent: Recent = Arc::new(Mutex::new(Vec::new()));
+    let t0 = now_us();
+    let end = t0 + (a.duration * 1e6) as i64;
+    let attacker = if a.hostile > 0.0 {
+        let s = UdpSocket::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
+        s.connect(&a.to).map_err(|e| e.to_string())?;
+        let (k, r, rate) = (key.clone(), recent.clone(), a.hostile);
+        Some(std::thread::spawn(move || hostile(s, k, r, rate, end)))
+    } else {
+        None
+    };
+    println!(
+        "crowd-world: scenario {} seed {} people {} duration {:.1} s -> {}",
+        sc.name,
+        a.seed,
+        sc.people.len(),
+        a.duration,
+        a.to
+    );
+    let mut buf = [0u8; MAX_DATAGRAM];
+    let (mut ticks, mut in_range, mut visible, mut collisions, mut sent) =
+        (0u64, 0u64, 0u64, 0u64, 0u64);
+    let (mut send_err, mut emu_err) = (0u64, 0u64);
+    let (mut dmin, mut dmax, mut dsum, mut clear_min) =
+        (f64::INFINITY, 0.0f64, 0.0f64, f64::INFINITY);
+    let mut in_collision = false;
+    let mut pose = (0.0, 0.0, 0.0);
+    let mut path = 0.0;
+    let mut seq = 0u64;
+    let mut next = t0;
+    while now_us() < end {
+        sleep_until(next);
+        next += 100_000;
+        let now = now_us();
+        let t = (now - t0) as f64 * 1e-6;
+        match ctl.state() {
+            Ok(s) => {
+                let p = (get(&s, "x"), get(&s, "y"), get(&s, "th"));
+                if p.0.is_finite() && p.1.is_finite() && p.2.is_finite() {
+                    path += ((p.0 - pose.0).powi(2) + (p.1 - pose.1).powi(2)).sqrt();
+                    pose = p;
+                }
+            }
+            Err(_) => emu_err += 1,
+        }
+        let mut msg = TrackMsg::new(
+            Pose2::new(pose.0 as f32, pose.1 as f32, pose.2 as f32),
+            Some(sc.target_id),
+        );
+        let mut d_target = f64::NAN;
+        let mut clear = f64::INFINITY;
+        for p in &sc.people {
+            let ((x, y), (vx, vy)) = p.at(t);
+            let d = ((x - pose.0).powi(2) + (y - pose.1).powi(2)).sqrt();
+            if p.id == sc.target_id {
+                d_target = d;
+            }
+            clear = clear.min(d);
+            if d <= SENSOR_RANGE {
+                let mut w = WireTrack::new(p.id, x as f32, y as f32);
+                w.velocity = Some([vx as f32, vy as f32]);
+                w.confidence = Some(0.95);
+                let _ = msg.tracks.push(w);
+            }
+        }
+        ticks += 1;
+        if (IN_RANGE.0..=IN_RANGE.1).contains(&d_target) {
+            in_range += 1;
+        }
+        if d_target <= SENSOR_RANGE {
+            visible += 1;
+        }
+        dmin = dmin.min(d_target);
+        dmax = dmax.max(d_target);
+        dsum += d_target;
+        clear_min = clear_min.min(clear);
+        if clear < COLLISION && !in_collision {
+            collisions += 1;
+        }
+        in_collision = clear < COLLISION;
+        let stopped = a.stop_at.is_some_and(|s| t >= s);
+        if !stopped {
+            seq += 1;
+            match emit(&mut buf, &key, Kind::Tracks, seq, wall_us(), |b| {
+                msg.emit(b)
+            }) {
+                Ok(n) => match sock.send(&buf[..n]) {
+                    Ok(_) => {
+                        sent += 1;
+                        if let Ok(mut r) = recent.lock() {
+                            r.push(buf[..n].to_vec());
+                            if r.len() > 20 {
+                                r.remove(0);
+                            }
+                        }
+                    }
+                    Err(_) => send_err += 1,
+                },
+                Err(e) => return Err(format!("emit: {e:?}")),
+            }
+        }
+        println!(
+            "T mono_us={now} seq={seq} sent={} d={d_target:.3} clear={clear:.3} x={:.3} y={:.3} th={:.3}",
+            !stopped as u8, pose.0, pose.1, pose.2
+        );
+    }
+    let h = attacker.and_then(|t| t.join().ok()).unwrap_or([0; 6]);
+    let n = ticks.max(1) as f64;
+    println!(
+        "WORLD scenario={} seed={} ticks={ticks} sent={sent} send_errors={send_err} emu_errors={emu_err} \
+         in_range={:.3} visible={:.3} d_min={dmin:.2} d_mean={:.2} d_max={dmax:.2} clear_min={clear_min:.2} \
+         collisions={collisions} path_m={path:.1} hostile_forged={} hostile_replayed={} hostile_stale={} \
+         hostile_future={} hostile_malformed={} hostile_send_errors={}",
+        sc.name,
+        a.seed,
+        in_range as f64 / n,
+        visible as f64 / n,
+        dsum / n,
+        h[0],
+        h[1],
+        h[2],
+        h[3],
+        h[4],
+        h[5]
+    );
+    Ok(())
+}
+
 fn main() {
-    eprintln!("not implemented yet");
-    std::process::exit(2);
+    if let Err(e) = parse_args().and_then(run) {
+        eprintln!("crowd-world: {e}");
+        std::process::exit(1);
+    }
 }

@@ -13,7 +13,7 @@ use hil::codec;
 use hil::emu::{Params, Robot};
 use socketcan::{CanSocket, EmbeddedFrame, Socket};
 use std::net::UdpSocket;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 struct Args {
     iface: String,
@@ -203,9 +203,8 @@ fn run(a: Args) -> Result<(), String> {
     let sock = can::open(&a.iface, Duration::from_millis(1)).map_err(|e| e.to_string())?;
     let ctl = UdpSocket::bind(&a.ctl).map_err(|e| format!("bind control {}: {e}", a.ctl))?;
     ctl.set_nonblocking(true).map_err(|e| e.to_string())?;
-    let t0 = Instant::now();
-    let now = || t0.elapsed().as_micros() as i64;
-    let mut robot = Robot::new(Params::default(), 0);
+    let now = hil::rig::now_us;
+    let mut robot = Robot::new(Params::default(), now());
     (robot.x, robot.y, robot.th) = a.pose;
     let mut emu = Emu {
         robot,

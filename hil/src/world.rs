@@ -1,0 +1,180 @@
+//! A simple scripted crowd: people walking polylines at constant speeds (with pauses),
+//! a target to follow and bystanders. Pure: positions are functions of time.
+
+/// One scripted person.
+#[derive(Debug, Clone)]
+pub struct Person {
+    pub id: u32,
+    /// Waypoints (x, y) in the world frame.
+    pub path: Vec<(f64, f64)>,
+    /// Walking speed, m/s.
+    pub speed: f64,
+    /// Start walking at this time (s).
+    pub start: f64,
+    /// (at time s, for d s): stand still.
+    pub pauses: Vec<(f64, f64)>,
+}
+
+impl Person {
+    /// Distance walked by time `t`.
+    fn walked(&self, t: f64) -> f64 {
+        let mut moving = (t - self.start).max(0.0);
+        for &(at, d) in &self.pauses {
+            if t > at {
+                moving -= (t - at).min(d);
+            }
+        }
+        moving.max(0.0) * self.speed
+    }
+
+    /// Position and velocity at time `t` (stops at the end of its path).
+    pub fn at(&self, t: f64) -> ((f64, f64), (f64, f64)) {
+        let mut s = self.walked(t);
+        let paused = self.pauses.iter().any(|&(at, d)| t > at && t < at + d) || t < self.start;
+        for w in self.path.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+            if len <= 1e-9 {
+                continue;
+            }
+            let dir = ((b.0 - a.0) / len, (b.1 - a.1) / len);
+            if s <= len {
+                let v = if paused {
+                    (0.0, 0.0)
+                } else {
+                    (dir.0 * self.speed, dir.1 * self.speed)
+                };
+                return ((a.0 + dir.0 * s, a.1 + dir.1 * s), v);
+            }
+            s -= len;
+        }
+        (*self.path.last().unwrap_or(&(0.0, 0.0)), (0.0, 0.0))
+    }
+}
+
+/// A scenario instance: the target (id 1) and bystanders, robot starting at the origin
+/// facing +x.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub name: String,
+    pub people: Vec<Person>,
+    pub target_id: u32,
+}
+
+/// Deterministic small PRNG (xorshift) for scenario variation.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+    /// Uniform in [a, b).
+    pub fn uni(&mut self, a: f64, b: f64) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        a + (b - a) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+/// Known scenario names.
+pub const SCENARIOS: &[&str] = &["straight", "turns", "stop-go", "crowd"];
+
+/// Builds a scenario instance; `None` for an unknown name.
+pub fn scenario(name: &str, seed: u64) -> Option<Scenario> {
+    let mut r = Rng::new(seed);
+    let d0 = r.uni(1.3, 1.8); // initial distance robot → target
+    let sp = r.uni(0.55, 0.8);
+    let start = 1.5; // target stands while the firmware takes control
+    let mut people = Vec::new();
+    let target_path = match name {
+        "straight" | "crowd" => vec![(d0, 0.0), (d0 + 60.0, r.uni(-2.0, 2.0))],
+        "turns" => {
+            let l = r.uni(4.0, 6.0);
+            let side = if r.uni(0.0, 1.0) < 0.5 { 1.0 } else { -1.0 };
+            vec![
+                (d0, 0.0),
+                (d0 + l, 0.0),
+                (d0 + l + 2.0, side * 2.0),
+                (d0 + l + 2.0, side * (2.0 + l)),
+                (d0 + l + 6.0, side * (2.0 + l)),
+                (d0 + l + 40.0, side * (2.0 + l)),
+            ]
+        }
+        "stop-go" => vec![(d0, 0.0), (d0 + 60.0, 0.0)],
+        _ => return None,
+    };
+    let pauses = if name == "stop-go" {
+        vec![
+            (start + r.uni(4.0, 6.0), r.uni(2.0, 3.0)),
+            (start + 12.0, 2.0),
+        ]
+    } else {
+        vec![]
+    };
+    people.push(Person {
+        id: 1,
+        path: target_path,
+        speed: sp,
+        start,
+        pauses,
+    });
+    if name == "crowd" {
+        // oncoming people in lanes beside the target's path
+        for (i, lane) in [1.6, -1.7, 2.4].iter().enumerate() {
+            let x0 = r.uni(12.0, 20.0) + 4.0 * i as f64;
+            people.push(Person {
+                id: 10 + i as u32,
+                path: vec![(x0, *lane), (x0 - 40.0, *lane)],
+                speed: r.uni(0.8, 1.1),
+                start: 0.0,
+                pauses: vec![],
+            });
+        }
+        // people walking the same way further out, and one standing bystander
+        people.push(Person {
+            id: 20,
+            path: vec![(r.uni(0.0, 3.0), -2.6), (60.0, -2.6)],
+            speed: r.uni(0.6, 0.9),
+            start: 0.0,
+            pauses: vec![],
+        });
+        let xs = r.uni(7.0, 10.0);
+        people.push(Person {
+            id: 21,
+            path: vec![(xs, 2.2), (xs, 2.2)],
+            speed: 0.0,
+            start: 0.0,
+            pauses: vec![],
+        });
+    }
+    Some(Scenario {
+        name: name.to_string(),
+        people,
+        target_id: 1,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn person_walks_and_pauses() {
+        let p = Person {
+            id: 1,
+            path: vec![(0.0, 0.0), (10.0, 0.0)],
+            speed: 1.0,
+            start: 1.0,
+            pauses: vec![(3.0, 2.0)],
+        };
+        assert_eq!(p.at(0.5).0, (0.0, 0.0));
+        assert!((p.at(2.0).0 .0 - 1.0).abs() < 1e-9);
+        assert!((p.at(4.0).0 .0 - 2.0).abs() < 1e-9);
+        assert_eq!(p.at(4.0).1, (0.0, 0.0));
+        assert!((p.at(6.0).0 .0 - 3.0).abs() < 1e-9);
+        for n in SCENARIOS {
+            assert!(scenario(n, 3).is_some());
+        }
+    }
+}
