@@ -24,7 +24,7 @@ pub fn now_us() -> i64 {
     unsafe {
         libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
     }
-    ts.tv_sec as i64 * 1_000_000 + ts.tv_nsec as i64 / 1000
+    ts.tv_sec * 1_000_000 + ts.tv_nsec / 1000
 }
 
 pub fn sleep_ms(ms: u64) {

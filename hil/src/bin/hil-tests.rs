@@ -5,7 +5,6 @@
 //! Usage: hil-tests [TEST...]   (binaries are looked up beside this one)
 
 use hil::can;
-use hil::codec;
 use hil::rig::{self, get, now_us, sleep_ms, Ctl, Monitor, Proc};
 use socketcan::{CanSocket, Socket};
 use std::path::{Path, PathBuf};
@@ -47,7 +46,15 @@ fn send(s: &CanSocket, id: u16, d: [u8; 8]) -> Result<(), String> {
 }
 
 fn motion(v: f64, w: f64) -> [u8; 8] {
-    codec::motion_state(v, w) // 0x111 has the 0x221 layout
+    use adap_rpf::drive::frame::{MotionCommand, VelocityLimits};
+    let lim = VelocityLimits {
+        v_min: -3.0,
+        v_max: 3.0,
+        omega_max: 2.5,
+    };
+    MotionCommand::from_command(adap_rpf::types::Command::new(v as f32, w as f32), &lim)
+        .emit()
+        .data
 }
 
 fn test_bus(env: &Env) -> Result<String, String> {

@@ -8,6 +8,8 @@
 //! Control channel: one text command per UDP datagram on --ctl, one reply datagram:
 //!   state | estop on|off | rc on|off | fault HEX | reboot | pose X Y TH | quit
 
+use adap_rpf::drive::frame::{ControlMode, MotorLow, SystemState, VehicleState};
+use adap_rpf::drive::CanFrame;
 use hil::can;
 use hil::codec;
 use hil::emu::{Params, Robot};
@@ -53,62 +55,72 @@ struct Emu {
     tx_errors: u64,
     rx_errors: u64,
     last_err: String,
-    counter_fast: u8,
 }
 
 impl Emu {
-    fn send(&mut self, id: u16, data: &[u8; 8]) {
-        let Some(f) = can::frame(id, data) else {
+    fn send(&mut self, f: CanFrame) {
+        let Some(f) = can::frame(f.id, f.bytes()) else {
             return;
         };
         if let Err(e) = self.sock.write_frame(&f) {
             self.tx_errors += 1;
-            self.last_err = format!("tx 0x{id:03x}: {e}");
+            self.last_err = format!("tx: {e}");
         }
     }
 
     fn send_system_state(&mut self) {
         let r = &self.robot;
-        let d = codec::system_state(
-            r.vehicle_state(),
-            r.mode() as u8,
-            264,
-            r.error_code,
-            r.counter_211,
-        );
+        let s = SystemState {
+            vehicle: match r.vehicle_state() {
+                0 => VehicleState::Normal,
+                1 => VehicleState::EStop,
+                _ => VehicleState::Exception,
+            },
+            mode: ControlMode::from_code(r.mode() as u8),
+            battery_dv: 264,
+            error_code: r.error_code,
+            counter: r.counter_211,
+        };
         self.robot.counter_211 = self.robot.counter_211.wrapping_add(1);
-        self.send(0x211, &d);
+        self.send(codec::system_state(&s));
     }
 
     fn send_fast(&mut self) {
         let r = &self.robot;
-        let motion = codec::motion_state(r.v, r.w);
-        let odo = codec::odometry(r.odo_l, r.odo_r);
+        let mut out = Vec::with_capacity(10);
+        out.push(codec::motion_state(&codec::motion_state_of(r.v, r.w)));
+        out.push(codec::odometry(&codec::odometry_of(r.odo_l, r.odo_r)));
         let (vl, vr) = r.wheel_speeds();
         // motor 1 front-right, 2 front-left, 3 rear-left, 4 rear-right
         let wheel = [vr, vl, vl, vr];
         let pos = [r.odo_r, r.odo_l, r.odo_l, r.odo_r];
         let drv_bits: u8 = if r.error_code & 0x0100 != 0 { 0x20 } else { 0 };
-        let mut motors = [[0u8; 8]; 8];
         for i in 0..4 {
-            let rpm = r.rpm(wheel[i]);
+            let motor = i as u8 + 1;
             let amps = 0.5 + 2.0 * wheel[i].abs();
-            motors[i] = codec::motor_high(rpm, amps, r.pulses(pos[i]));
-            motors[4 + i] = codec::motor_low(26.4, 32, 30, drv_bits);
+            out.push(codec::motor_high(&codec::motor_high_of(
+                motor,
+                r.rpm(wheel[i]),
+                amps,
+                r.pulses(pos[i]),
+            )));
+            out.push(codec::motor_low(&MotorLow {
+                motor,
+                driver_voltage_dv: 264,
+                driver_temp_c: 32,
+                motor_temp_c: 30,
+                driver_state: drv_bits,
+            }));
         }
-        self.send(0x221, &motion);
-        self.send(0x311, &odo);
-        for i in 0..4u16 {
-            self.send(0x251 + i, &motors[i as usize]);
-            self.send(0x261 + i, &motors[4 + i as usize]);
+        for f in out {
+            self.send(f);
         }
-        self.counter_fast = self.counter_fast.wrapping_add(1);
     }
 
     fn on_frame(&mut self, id: u16, data: &[u8]) {
         match codec::decode_host(id, data) {
             Some(codec::HostFrame::Motion { v, w }) => self.robot.on_motion(v, w),
-            Some(codec::HostFrame::Mode(m)) => self.robot.on_mode(m),
+            Some(codec::HostFrame::Mode(m)) => self.robot.on_mode(m.code()),
             Some(codec::HostFrame::ClearError(n)) => self.robot.on_clear(n),
             Some(codec::HostFrame::Other) => {}
             None => self.robot.counters.rx_bad += 1,
@@ -212,7 +224,6 @@ fn run(a: Args) -> Result<(), String> {
         tx_errors: 0,
         rx_errors: 0,
         last_err: String::new(),
-        counter_fast: 0,
     };
     eprintln!("scout-emu: on {} (control {}), standby", a.iface, a.ctl);
     let mut next_fast = 0i64;
