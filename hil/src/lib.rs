@@ -6,4 +6,5 @@ pub mod can;
 pub mod codec;
 pub mod emu;
 pub mod rig;
+pub mod telemetry;
 pub mod world;
