@@ -839,17 +839,18 @@ fn test_timing(env: &Env) -> R {
         .map(|t| t.msg.overruns)
         .unwrap_or(0)
         .saturating_sub(tel.first().map(|t| t.msg.overruns).unwrap_or(0));
-    let lat = release_latencies(&fr, &tel);
+    let (lat, mismatches, mono) = release_latencies(&fr, &tel);
     let compute: Vec<f64> = tel.iter().map(|t| t.msg.compute_us as f64 * 1e-3).collect();
     let pmax = per.iter().copied().fold(0.0, f64::max);
     let figs = format!(
         "cycles={cycles} 0x111_frames={} motion_period_ms(p50/p99/max)={} tick->release_ms(p50/p99/max)={} (n={}) compute_ms(p50/p99/max)={} \
-         overruns={overruns} in_range={:.2}",
+         overruns={overruns} release_value_mismatches={mismatches} clock={} in_range={:.2}",
         fr.len(),
         rig::summary_ms(&per),
         rig::summary_ms(&lat),
         lat.len(),
         rig::summary_ms(&compute),
+        if mono { "monotonic" } else { "bus-grid" },
         w.g("in_range")
     );
     let ok = cycles >= 600
@@ -857,6 +858,7 @@ fn test_timing(env: &Env) -> R {
         && rig::pct(&per, 99.0) <= 40.0
         && pmax <= 150.0
         && lat.len() >= 300
+        && mismatches <= cycles / 20
         && rig::pct(&lat, 99.0) <= 100.0
         && (overruns as f64) <= 0.05 * cycles as f64
         && rig.fw_alive();
@@ -864,13 +866,50 @@ fn test_timing(env: &Env) -> R {
     Ok(figs)
 }
 
-/// Planning tick → the 0x111 that carries its released command, on the bus. The firmware's
-/// tick times are on its own clock (µs since its start); the offset to CLOCK_MONOTONIC is
-/// estimated from the bus as the smallest (frame arrival - I/O grid time), so a latency
-/// here includes the firmware's send delay.
-fn release_latencies(fr: &[Seen], tel: &[hil::telemetry::Tel]) -> Vec<f64> {
-    let _ = (fr, tel);
-    Vec::new()
+/// The I/O period and the release offset of hil/config/hil.toml.
+const IO_PERIOD_US: i64 = 20_000;
+const RELEASE_OFFSET_US: i64 = 60_000;
+
+/// Planning tick → the 0x111 frame that carries its released command, measured on the
+/// bus. The firmware sends one telemetry datagram right after the release frame of each
+/// cycle, so the release frame is the last 0x111 seen before that datagram arrived (its
+/// value is checked against the telemetry's `released`). When the firmware's `tick_us` is
+/// CLOCK_MONOTONIC (same clock as the bus monitor) the latency is release arrival −
+/// `tick_us`; otherwise it is release arrival − arrival of the 0x111 the loop sent at the
+/// planning tick (`RELEASE_OFFSET_US` earlier on the I/O grid). Returns (latencies ms,
+/// value mismatches, on the monotonic clock?).
+fn release_latencies(fr: &[Seen], tel: &[hil::telemetry::Tel]) -> (Vec<f64>, usize, bool) {
+    let mut lat = Vec::new();
+    let mut mismatches = 0;
+    let mut mono = false;
+    for t in tel {
+        let Some(idx) = fr.iter().rposition(|f| f.t_us <= t.rx_us) else {
+            continue;
+        };
+        let r = &fr[idx];
+        if t.rx_us - r.t_us > IO_PERIOD_US / 2 {
+            continue; // release frame not seen (bus down, ...)
+        }
+        if let Some((v, w)) = codec::motion_command(&r.data[..r.len as usize]) {
+            let (tv, tw) = (t.msg.released[0] as f64, t.msg.released[1] as f64);
+            if (v - tv).abs() > 0.0015 || (w - tw).abs() > 0.0015 {
+                mismatches += 1;
+                continue;
+            }
+        }
+        if (t.msg.tick_us - r.t_us).abs() < 10_000_000 {
+            mono = true;
+            lat.push(ms(r.t_us - t.msg.tick_us));
+        } else {
+            let want = r.t_us - RELEASE_OFFSET_US;
+            if let Some(p) = fr[..idx].iter().rev().take(8).min_by_key(|f| (f.t_us - want).abs()) {
+                if (p.t_us - want).abs() < IO_PERIOD_US / 2 {
+                    lat.push(ms(r.t_us - p.t_us));
+                }
+            }
+        }
+    }
+    (lat, mismatches, mono)
 }
 
 fn main() {
