@@ -119,6 +119,7 @@ impl Drop for Proc {
 pub struct Ctl {
     sock: UdpSocket,
     to: String,
+    tries: u32,
 }
 
 /// Parsed `state` reply.
@@ -132,12 +133,27 @@ impl Ctl {
         Ok(Ctl {
             sock,
             to: to.to_string(),
+            tries: 5,
         })
+    }
+
+    /// A client that tries once and waits at most `ms` for the reply (for 10 Hz loops).
+    pub fn quick(to: &str, ms: u64) -> Result<Ctl, String> {
+        let mut c = Ctl::new(to)?;
+        c.sock
+            .set_read_timeout(Some(Duration::from_millis(ms)))
+            .map_err(|e| e.to_string())?;
+        c.tries = 1;
+        Ok(c)
     }
 
     pub fn cmd(&self, c: &str) -> Result<String, String> {
         let mut buf = [0u8; 2048];
-        for _ in 0..5 {
+        // drop stale replies to earlier (timed-out) requests
+        let _ = self.sock.set_nonblocking(true);
+        while self.sock.recv(&mut buf).is_ok() {}
+        let _ = self.sock.set_nonblocking(false);
+        for _ in 0..self.tries {
             self.sock
                 .send_to(c.as_bytes(), &self.to)
                 .map_err(|e| format!("control send: {e}"))?;

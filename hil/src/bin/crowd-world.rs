@@ -216,7 +216,7 @@ fn run(a: Args) -> Result<(), String> {
     let sock = UdpSocket::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
     sock.connect(&a.to)
         .map_err(|e| format!("connect {}: {e}", a.to))?;
-    let ctl = Ctl::new(&a.emu)?;
+    let ctl = Ctl::quick(&a.emu, 40)?;
     let recent: Recent = Arc::new(Mutex::new(Vec::new()));
     let t0 = now_us();
     let end = t0 + (a.duration * 1e6) as i64;

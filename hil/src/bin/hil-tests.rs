@@ -902,7 +902,12 @@ fn release_latencies(fr: &[Seen], tel: &[hil::telemetry::Tel]) -> (Vec<f64>, usi
             lat.push(ms(r.t_us - t.msg.tick_us));
         } else {
             let want = r.t_us - RELEASE_OFFSET_US;
-            if let Some(p) = fr[..idx].iter().rev().take(8).min_by_key(|f| (f.t_us - want).abs()) {
+            if let Some(p) = fr[..idx]
+                .iter()
+                .rev()
+                .take(8)
+                .min_by_key(|f| (f.t_us - want).abs())
+            {
                 if (p.t_us - want).abs() < IO_PERIOD_US / 2 {
                     lat.push(ms(r.t_us - p.t_us));
                 }
