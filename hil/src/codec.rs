@@ -166,6 +166,18 @@ pub fn motion_command(d: &[u8]) -> Option<(f64, f64)> {
     }
 }
 
+/// Test-driver side: the measured (v, w) of a 0x221 frame, decoded by the library.
+pub fn parse_motion_state(d: &[u8]) -> Option<(f64, f64)> {
+    let f = CanFrame::from_parts(id::MOTION_STATE as u32, d)?;
+    match Feedback::parse(&f) {
+        Ok(Feedback::Motion(m)) => {
+            let c = m.to_command();
+            Some((c.v as f64, c.omega as f64))
+        }
+        _ => None,
+    }
+}
+
 /// Test-driver side: the 0x211 contents, decoded by the library.
 pub fn parse_system(d: &[u8]) -> Option<SystemState> {
     let f = CanFrame::from_parts(id::SYSTEM_STATE as u32, d)?;

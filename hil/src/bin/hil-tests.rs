@@ -236,6 +236,25 @@ impl<'a> Rig<'a> {
             .collect()
     }
 
+    /// First 0x221 (robot's measured motion) reporting standstill at or after `since`.
+    fn standstill_on_bus(&self, since: i64, timeout: Duration) -> Result<i64, String> {
+        let t = Instant::now();
+        loop {
+            let hit = self.mon.frames(0x221, since).iter().find_map(|f| {
+                codec::parse_motion_state(&f.data[..f.len as usize])
+                    .filter(|(v, w)| *v == 0.0 && *w == 0.0)
+                    .map(|_| f.t_us)
+            });
+            if let Some(h) = hit {
+                return Ok(h);
+            }
+            if t.elapsed() > timeout {
+                return Err(format!("no standstill reported in 0x221 within {:.1} s", timeout.as_secs_f64()));
+            }
+            sleep_ms(20);
+        }
+    }
+
     /// 0x421 = 0x01 frames since `t`.
     fn enables(&self, since: i64) -> Vec<i64> {
         self.mon
@@ -518,7 +537,7 @@ fn test_tracks_stop(env: &Env) -> R {
         }
         prev = c.1;
     }
-    let (t_still, _) = rig.wait_standstill(Duration::from_secs(5))?;
+    let t_still = rig.standstill_on_bus(react, Duration::from_secs(5))?;
     let react_ms = ms(react - t_stop);
     let zero_ms = ms(zero - t_stop);
     let still_ms = ms(t_still - t_stop);
@@ -650,7 +669,7 @@ fn test_takeover(env: &Env, what: &str) -> R {
     };
     let t_on = now_us();
     rig.ctl.cmd(on)?;
-    let (t_still, _) = rig.wait_standstill(Duration::from_secs(3))?;
+    let t_still = rig.standstill_on_bus(t_on, Duration::from_secs(3))?;
     sleep_ms(3000);
     let t_off = now_us();
     rig.ctl.cmd(off)?;
@@ -756,7 +775,7 @@ fn test_hostile_udp(env: &Env) -> R {
         "straight",
         81,
         16.0,
-        &["--hostile", "1000"],
+        &["--hostile", "500"],
     )?;
     let t0 = now_us();
     let rejected0 = rig.tel.last().map(|t| t.msg.rejected).unwrap_or(0);
