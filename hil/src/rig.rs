@@ -2,7 +2,7 @@
 //! statistics. Needs nothing but the kernel (no shell tools) so it runs in the bare VM.
 
 use crate::can;
-use socketcan::{EmbeddedFrame, Socket};
+use socketcan::{CanFilter, EmbeddedFrame, Socket, SocketOptions};
 use std::collections::HashMap;
 use std::fs::File;
 use std::net::UdpSocket;
@@ -229,8 +229,18 @@ pub struct Monitor {
 }
 
 impl Monitor {
-    pub fn start(iface: &str) -> Result<Monitor, String> {
+    /// Records the frames with these ids (all frames when `ids` is empty): fewer wake-ups
+    /// in the emulated VM.
+    pub fn start(iface: &str, ids: &[u16]) -> Result<Monitor, String> {
         let sock = can::open(iface, Duration::from_millis(20)).map_err(|e| e.to_string())?;
+        if !ids.is_empty() {
+            let f: Vec<CanFilter> = ids
+                .iter()
+                .map(|i| CanFilter::new(*i as u32, 0x7FF))
+                .collect();
+            sock.set_filters(&f)
+                .map_err(|e| format!("CAN filters: {e}"))?;
+        }
         let frames = Arc::new(Mutex::new(Vec::with_capacity(100_000)));
         let stop = Arc::new(AtomicBool::new(false));
         let errors = Arc::new(Mutex::new(Vec::new()));

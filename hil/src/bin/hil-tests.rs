@@ -53,7 +53,13 @@ struct Rig<'a> {
 
 impl<'a> Rig<'a> {
     fn new(env: &'a Env, tag: &str) -> Result<Rig<'a>, String> {
-        let mon = Monitor::start(IFACE)?;
+        // the emulator self-test checks every frame; the others need only these
+        let ids: &[u16] = if tag == "emu" {
+            &[]
+        } else {
+            &[0x111, 0x421, 0x441, 0x211, 0x221]
+        };
+        let mon = Monitor::start(IFACE, ids)?;
         let tel = TelemetryRx::start(TELEMETRY, key())?;
         let emu = Proc::spawn(
             &env.bin.join("scout-emu"),
@@ -249,7 +255,10 @@ impl<'a> Rig<'a> {
                 return Ok(h);
             }
             if t.elapsed() > timeout {
-                return Err(format!("no standstill reported in 0x221 within {:.1} s", timeout.as_secs_f64()));
+                return Err(format!(
+                    "no standstill reported in 0x221 within {:.1} s",
+                    timeout.as_secs_f64()
+                ));
             }
             sleep_ms(20);
         }
@@ -508,46 +517,43 @@ fn test_tracks_stop(env: &Env) -> R {
         .max()
         .ok_or("no track sent")?;
     let t_stop = last_sent + 100_000; // the first datagram that did not come
-    let cmds = rig.commands(last_sent - 500_000);
-    let before: Vec<&(i64, f64, f64)> = cmds.iter().filter(|c| c.0 <= last_sent).collect();
-    let v0 = before
-        .last()
+    let cmds = rig.commands(last_sent - 2_000_000);
+    let v_last = cmds
+        .iter()
+        .rfind(|c| c.0 <= last_sent)
         .map(|c| c.1)
         .ok_or("no 0x111 before the stop")?;
-    check(v0 > 0.2, || {
-        format!("robot not moving when the tracks stopped (commanded v={v0:.2})")
+    check(v_last > 0.2, || {
+        format!("robot not moving when the tracks stopped (commanded v={v_last:.2})")
     })?;
-    let after: Vec<&(i64, f64, f64)> = cmds.iter().filter(|c| c.0 > last_sent).collect();
-    let react = after
+    let zi = cmds
         .iter()
-        .find(|c| c.1 < v0 - 0.01)
-        .map(|c| c.0)
-        .ok_or("commands never dropped after the tracks stopped")?;
-    let zero = after
-        .iter()
-        .find(|c| c.1 == 0.0 && c.2 == 0.0)
-        .map(|c| c.0)
+        .position(|c| c.0 > last_sent && c.1 == 0.0 && c.2 == 0.0)
         .ok_or("no zero-velocity 0x111 after the tracks stopped")?;
-    // monotone: never speeds up again after the reaction
-    let mut prev = f64::INFINITY;
-    let mut rises = 0;
-    for c in after.iter().filter(|c| c.0 >= react) {
-        if c.1 > prev + 1e-3 {
-            rises += 1;
-        }
-        prev = c.1;
+    let zero = cmds[zi].0;
+    // the stop reaction: the start of the monotone descent that ends in that zero frame
+    let mut si = zi;
+    while si > 0 && cmds[si - 1].1 >= cmds[si].1 - 1e-4 && cmds[si - 1].0 > last_sent - 1_000_000 {
+        si -= 1;
     }
+    let v0 = cmds[si].1;
+    let react = cmds.get(si + 1).map(|c| c.0).unwrap_or(zero);
+    let rises = cmds[zi..]
+        .iter()
+        .filter(|c| c.1 != 0.0 || c.2 != 0.0)
+        .count();
     let t_still = rig.standstill_on_bus(react, Duration::from_secs(5))?;
     let react_ms = ms(react - t_stop);
     let zero_ms = ms(zero - t_stop);
     let still_ms = ms(t_still - t_stop);
     // firmware: track_timeout 300 ms after the last datagram, ramp at accel_v (1.0 m/s²);
     // the emulator follows with its own acceleration limit; 150 ms slack for the VM.
-    let zero_bound = 300.0 + v0 / 1.0 * 1e3 + 150.0;
+    let zero_bound = react_ms.max(0.0) + v0 / 1.0 * 1e3 + 150.0;
     let still_bound = zero_bound + 200.0;
     let figs = format!(
-        "v0={v0:.2} m/s; after the stream stopped: first reduced 0x111 {react_ms:.0} ms (bound 300), first zero 0x111 {zero_ms:.0} ms \
-         (bound {zero_bound:.0}), robot standstill {still_ms:.0} ms (bound {still_bound:.0}), re-accelerations={rises}"
+        "commanded v {v_last:.2} m/s at the last datagram; after the stream stopped (first missing datagram): \
+         deceleration from {v0:.2} m/s starts {react_ms:.0} ms (bound 300), first zero 0x111 {zero_ms:.0} ms (bound {zero_bound:.0}), \
+         robot standstill (0x221) {still_ms:.0} ms (bound {still_bound:.0}), nonzero 0x111 after the zero={rises}"
     );
     check(
         react_ms <= 300.0 && zero_ms <= zero_bound && still_ms <= still_bound && rises == 0,

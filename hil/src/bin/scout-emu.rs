@@ -15,6 +15,7 @@ use hil::codec;
 use hil::emu::{Params, Robot};
 use socketcan::{CanSocket, EmbeddedFrame, Socket};
 use std::net::UdpSocket;
+use std::os::fd::AsRawFd;
 use std::time::Duration;
 
 struct Args {
@@ -229,9 +230,29 @@ fn run(a: Args) -> Result<(), String> {
     let mut next_fast = 0i64;
     let mut next_sys = 0i64;
     let mut buf = [0u8; 512];
+    emu.sock
+        .set_nonblocking(true)
+        .map_err(|e| format!("CAN socket: {e}"))?;
+    let mut fds = [
+        libc::pollfd {
+            fd: emu.sock.as_raw_fd(),
+            events: libc::POLLIN,
+            revents: 0,
+        },
+        libc::pollfd {
+            fd: ctl.as_raw_fd(),
+            events: libc::POLLIN,
+            revents: 0,
+        },
+    ];
     loop {
-        // Frames from the host (1 ms read timeout paces the loop).
-        for _ in 0..64 {
+        // Sleep until a frame, a control datagram or the next periodic frame is due.
+        let wait_ms = ((next_fast.min(next_sys) - now()) / 1000).clamp(0, 20) as i32;
+        // SAFETY: poll(2) on two descriptors we own, array length passed.
+        unsafe {
+            libc::poll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, wait_ms);
+        }
+        for _ in 0..256 {
             match emu.sock.read_frame() {
                 Ok(f) => {
                     emu.robot.step(now());
@@ -248,9 +269,10 @@ fn run(a: Args) -> Result<(), String> {
                     break
                 }
                 Err(e) => {
+                    // e.g. ENETDOWN while the link is down: keep going, as the robot would
                     emu.rx_errors += 1;
                     emu.last_err = format!("rx: {e}");
-                    std::thread::sleep(Duration::from_millis(1));
+                    std::thread::sleep(Duration::from_millis(5));
                     break;
                 }
             }
@@ -266,8 +288,8 @@ fn run(a: Args) -> Result<(), String> {
             }
         }
         if emu.robot.is_rebooting() {
-            next_fast = t;
-            next_sys = t;
+            next_fast = t + 20_000;
+            next_sys = t + 20_000;
             continue;
         }
         if t >= next_fast {
