@@ -832,16 +832,20 @@ fn test_hostile_udp(env: &Env) -> R {
         rig::summary_ms(&per),
         rig::summary_ms(&cyc),
     );
-    // every hostile datagram rejected (some may be dropped by the kernel before the
-    // firmware reads them, never more rejected than hostile ones: genuine ones got in),
-    // the loop keeps its period, following continues, the bogus target never pulled
+    // every hostile datagram rejected (a few may still be queued when the last telemetry
+    // is read; never more rejected than hostile ones: the genuine ones all got in), the
+    // loop keeps its period (same bounds as the timing test), following continues, the
+    // bogus target never pulled the robot
     let ok = hostile > 5000.0
-        && rejected >= 0.9 * hostile
+        && rejected >= 0.99 * hostile
         && rejected <= hostile
         && inr >= 0.8
         && w.g("collisions") == 0.0
         && max_abs_y < 1.5
-        && rig::pct(&per, 99.0) <= 45.0
+        && (18.0..=22.0).contains(&rig::pct(&per, 50.0))
+        && rig::pct(&per, 99.0) <= 150.0
+        && per.iter().copied().fold(0.0, f64::max) <= 400.0
+        && (90.0..=110.0).contains(&rig::pct(&cyc, 50.0))
         && alive;
     check(ok, || figs.clone())?;
     Ok(figs)
