@@ -630,9 +630,23 @@ fn test_robot_reboot(env: &Env) -> R {
         }
         sleep_ms(10);
     }
-    let t_back = t_back.ok_or("emulator did not come back from reboot")?;
+    t_back.ok_or("emulator did not come back from reboot")?;
     let accepted0 = get(&rig.ctl.state()?, "accepted");
     let t_ctl = rig.wait_in_control(Duration::from_secs(5), accepted0)?;
+    // on the bus: the robot's first 0x211 after its silence (it reports standby), then the
+    // firmware's 0x421 = CAN mode
+    let t_back = rig
+        .mon
+        .frames(0x211, t_reboot + 400_000)
+        .first()
+        .map(|f| f.t_us)
+        .ok_or("no 0x211 after the reboot")?;
+    let standby = rig
+        .mon
+        .frames(0x211, t_back)
+        .first()
+        .and_then(|f| codec::parse_system(&f.data[..f.len as usize]))
+        .map(|s| s.mode.code());
     let en = rig.enables(t_back);
     let first_enable = en.first().map(|t| ms(t - t_back)).unwrap_or(f64::NAN);
     let moved = rig.travel_over(5000)?;
@@ -640,7 +654,7 @@ fn test_robot_reboot(env: &Env) -> R {
     let w = rig.world_result(Duration::from_secs(20))?;
     let (inr, n) = w.in_range_after(t_ctl + 2_000_000);
     let figs = format!(
-        "silent={:.0}ms standby->first_0x421={first_enable:.0}ms enables={} standby->in_control={:.0}ms moved_after={moved:.1}m \
+        "silent={:.0}ms first_0x211_mode={standby:?} standby->first_0x421={first_enable:.0}ms enables={} standby->in_control={:.0}ms moved_after={moved:.1}m \
          in_range_after={inr:.2} (n={n}) collisions={} fw_alive={alive}",
         ms(t_back - t_reboot),
         en.len(),
