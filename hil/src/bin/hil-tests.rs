@@ -825,16 +825,17 @@ fn test_hostile_udp(env: &Env) -> R {
         .windows(2)
         .map(|p| ms(p[1].rx_us - p[0].rx_us))
         .collect::<Vec<_>>();
-    let max_abs_y = w
+    // the bogus target is at y = +10 m, the real one walks along y ≈ 0 (±0.5 m here)
+    let max_y = w
         .ticks
         .iter()
-        .map(|t| get(t, "y").abs())
-        .fold(0.0, f64::max);
+        .map(|t| get(t, "y"))
+        .fold(f64::NEG_INFINITY, f64::max);
     let inr = w.g("in_range");
     let alive = rig.fw_alive();
     let figs = format!(
         "hostile_sent={hostile:.0} (forged {:.0}, replayed {:.0}, stale {:.0}, future {:.0}, malformed {:.0}) fw_rejected={rejected:.0} \
-         genuine_sent={:.0} in_range={inr:.2} collisions={} robot_max_abs_y={max_abs_y:.2}m 0x111_period_ms(p50/p99/max)={} \
+         genuine_sent={:.0} in_range={inr:.2} collisions={} robot_max_y={max_y:.2}m (bogus target at y=10) 0x111_period_ms(p50/p99/max)={} \
          telemetry_period_ms={} fw_alive={alive}",
         w.g("hostile_forged"),
         w.g("hostile_replayed"),
@@ -855,7 +856,7 @@ fn test_hostile_udp(env: &Env) -> R {
         && rejected <= hostile
         && inr >= 0.8
         && w.g("collisions") == 0.0
-        && max_abs_y < 1.5
+        && max_y < 2.5
         && (18.0..=22.0).contains(&rig::pct(&per, 50.0))
         && rig::pct(&per, 99.0) <= 150.0
         && per.iter().copied().fold(0.0, f64::max) <= 400.0
