@@ -679,15 +679,20 @@ fn test_takeover(env: &Env, what: &str) -> R {
         env,
         what,
         "straight",
-        if what == "e-stop" { 51 } else { 61 },
+        match what {
+            "e-stop" => 51,
+            "rc-mode" => 61,
+            _ => 65,
+        },
         22.0,
         &[],
     )?;
     sleep_ms(5000);
-    let (on, off) = if what == "e-stop" {
-        ("estop on", "estop off")
-    } else {
-        ("rc on", "rc off")
+    let (on, off) = match what {
+        "e-stop" => ("estop on", "estop off"),
+        "rc-mode" => ("rc on", "rc off"),
+        // motor driver error: vehicle state "exception"; cleared by the robot, not by a 0x441
+        _ => ("fault 0100", "fault 0"),
     };
     let t_on = now_us();
     rig.ctl.cmd(on)?;
@@ -700,6 +705,7 @@ fn test_takeover(env: &Env, what: &str) -> R {
     let during: Vec<_> = during.iter().filter(|c| c.0 < t_off).collect();
     let nonzero = during.iter().filter(|c| c.1 != 0.0 || c.2 != 0.0).count();
     let enables_during = rig.enables(t_on).iter().filter(|t| **t < t_off).count();
+    let clears = rig.mon.frames(0x441, t_on).len();
     let first_zero = rig
         .commands(t_on)
         .iter()
@@ -722,7 +728,7 @@ fn test_takeover(env: &Env, what: &str) -> R {
     let w = rig.world_result(Duration::from_secs(20))?;
     let figs = format!(
         "first_zero_0x111={:.0}ms robot_standstill={:.0}ms nonzero_cmds_during={nonzero}/{} enables_during={enables_during} \
-         cleared->accepted={:.0}ms cleared->moving={} moved_after={moved:.1}m collisions={} fw_alive={alive}",
+         clear_error_frames={clears} cleared->accepted={:.0}ms cleared->moving={} moved_after={moved:.1}m collisions={} fw_alive={alive}",
         first_zero.unwrap_or(f64::NAN),
         ms(t_still - t_on),
         during.len(),
@@ -1025,6 +1031,7 @@ fn main() {
             "robot-reboot" => test_robot_reboot(&env),
             "e-stop" => test_takeover(&env, "e-stop"),
             "rc-mode" => test_takeover(&env, "rc-mode"),
+            "fault" => test_takeover(&env, "fault"),
             "bus-down" => test_bus_down(&env),
             "hostile-udp" => test_hostile_udp(&env),
             "timing" => test_timing(&env),
@@ -1045,7 +1052,7 @@ fn main() {
             for e in rd.flatten() {
                 let text = std::fs::read_to_string(e.path()).unwrap_or_default();
                 let lines: Vec<&str> = text.lines().filter(|l| !l.starts_with("T ")).collect();
-                for l in &lines[lines.len().saturating_sub(15)..] {
+                for l in &lines[lines.len().saturating_sub(60)..] {
                     println!("log {}: {l}", e.file_name().to_string_lossy());
                 }
             }
