@@ -12,5 +12,8 @@ pub mod episode;
 pub mod geom;
 pub mod methods;
 pub mod orca;
+pub mod render;
+pub mod report;
 pub mod scenario;
 pub mod sim;
+pub mod sweep;

@@ -1,33 +1,509 @@
-//! The `follow-bench` command line.
+//! The `follow-bench` command line: demo, sweep, episode rendering, scenario check.
+
 use follow_bench::episode::{run, Options};
 use follow_bench::methods::Method;
-use follow_bench::scenario::{generate, Kind};
+use follow_bench::render;
+use follow_bench::report::{self, Metric};
+use follow_bench::scenario::{self, Kind, Scenario};
 use follow_bench::sim::VisibilityRule;
+use follow_bench::sweep;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 
-fn main() {
-    let cfg = adap_rpf::PlannerConfig::default();
+const HELP: &str = "\
+follow-bench: the Follow-Bench dynamic-crowd benchmark, re-implemented, running the adap-rpf planner
+
+USAGE:
+    follow-bench <COMMAND> [OPTIONS]
+
+COMMANDS:
+    demo              Run the built-in default episode (crowd, 10 pedestrians), print its metrics
+                      and write a picture (no files needed)
+    sweep             Run methods x scenarios x densities x instances; write results.json, one
+                      markdown table per metric (with the paper's numbers) and SVG plots
+    episode           Run and render one instance (generated or a benchmark YAML file)
+    check-scenarios   Compare the generator with the benchmark's scenario files (start/goal
+                      statistics) and measure the beam-vs-raster visibility rule difference
+
+OPTIONS (where they apply):
+    --out DIR                 Output directory [default: out/<command>]
+    --method KEY              One method (episode, demo) [default: adap-rpf]
+    --methods K1,K2,..        Methods (sweep) [default: all]
+    --scenarios S1,S2,..      circular,crowd,parallel,perpendicular [default: all]
+    --densities 5,10,..       Pedestrian counts [default: 5,10,15,20,25,30]
+    --instances N             Generated instances per scenario and density [default: 20]
+    --seed N                  Generator seed [default: 1]
+    --scenario-dir DIR        Use the benchmark's YAML files from DIR instead of the generator
+    --scenario FILE           One YAML file (episode)
+    --generate KIND:H:I       One generated instance, e.g. crowd:20:3 (episode)
+    --frame K                 Frame to draw (episode) [default: last]
+    --visibility RULE         raster (the benchmark's) or beam [default: raster]
+    --max-steps N             Override the episode horizon (2*m of the eval config)
+    --planner-config FILE     PlannerConfig as JSON (missing fields keep their defaults)
+    --jobs N                  Worker threads [default: all cores]
+    --no-progress             No progress bar
+    -h, --help                This help
+
+METHODS:
+    adap-rpf, abl-fixed-point, abl-no-prediction, abl-pred-mppi-only, abl-pred-sampling-only,
+    kf-fixed-point (fixed point + Kalman, RDA-Traj-like, our MPPI),
+    predefined-points (Vu/Hoeller-like, our MPPI)
+";
+
+#[derive(Debug, Default)]
+struct Args {
+    command: String,
+    out: Option<PathBuf>,
+    method: Option<Method>,
+    methods: Option<Vec<Method>>,
+    scenarios: Option<Vec<Kind>>,
+    densities: Option<Vec<usize>>,
+    instances: Option<u32>,
+    seed: u64,
+    scenario_dir: Option<PathBuf>,
+    scenario: Option<PathBuf>,
+    generate: Option<(Kind, usize, u32)>,
+    frame: Option<usize>,
+    visibility: Option<VisibilityRule>,
+    max_steps: Option<u32>,
+    planner_config: Option<PathBuf>,
+    jobs: Option<usize>,
+    no_progress: bool,
+}
+
+fn list<T>(s: &str, what: &str, f: impl Fn(&str) -> Option<T>) -> Result<Vec<T>, String> {
+    let v: Result<Vec<T>, String> = s
+        .split(',')
+        .filter(|x| !x.is_empty())
+        .map(|x| f(x.trim()).ok_or_else(|| format!("unknown {what} `{x}`")))
+        .collect();
+    let v = v?;
+    if v.is_empty() {
+        return Err(format!("empty list of {what}s"));
+    }
+    Ok(v)
+}
+
+fn parse_args() -> Result<Option<Args>, String> {
+    use lexopt::prelude::*;
+    let mut a = Args {
+        seed: 1,
+        ..Args::default()
+    };
+    let mut p = lexopt::Parser::from_env();
+    let e = |x: lexopt::Error| x.to_string();
+    while let Some(arg) = p.next().map_err(e)? {
+        macro_rules! val {
+            () => {
+                p.value()
+                    .map_err(e)?
+                    .into_string()
+                    .map_err(|_| "argument is not valid UTF-8".to_string())
+            };
+        }
+        let num = |s: String, what: &str| -> Result<u64, String> {
+            s.parse::<u64>()
+                .map_err(|_| format!("{what} must be a non-negative integer, got `{s}`"))
+        };
+        match arg {
+            Short('h') | Long("help") => return Ok(None),
+            Value(v) if a.command.is_empty() => {
+                a.command = v
+                    .into_string()
+                    .map_err(|_| "command is not valid UTF-8".to_string())?;
+            }
+            Long("out") => a.out = Some(PathBuf::from(val!()?)),
+            Long("method") => {
+                let v = val!()?;
+                a.method = Some(Method::parse(&v).ok_or_else(|| format!("unknown method `{v}`"))?);
+            }
+            Long("methods") => a.methods = Some(list(&val!()?, "method", Method::parse)?),
+            Long("scenarios") => a.scenarios = Some(list(&val!()?, "scenario", Kind::parse)?),
+            Long("densities") => {
+                let d = list(&val!()?, "density", |x| x.parse::<usize>().ok())?;
+                if d.iter().any(|&h| h > 31) {
+                    return Err("densities above 31 exceed the planner's capacity".into());
+                }
+                a.densities = Some(d);
+            }
+            Long("instances") => {
+                let n = num(val!()?, "--instances")?;
+                if n == 0 || n > 100_000 {
+                    return Err("--instances must be in 1..=100000".into());
+                }
+                a.instances = Some(n as u32);
+            }
+            Long("seed") => a.seed = num(val!()?, "--seed")?,
+            Long("scenario-dir") => a.scenario_dir = Some(PathBuf::from(val!()?)),
+            Long("scenario") => a.scenario = Some(PathBuf::from(val!()?)),
+            Long("generate") => {
+                let v = val!()?;
+                let parts: Vec<&str> = v.split(':').collect();
+                let bad = || format!("--generate wants KIND:H:I (e.g. crowd:20:3), got `{v}`");
+                if parts.len() != 3 {
+                    return Err(bad());
+                }
+                let k = Kind::parse(parts[0]).ok_or_else(bad)?;
+                let h: usize = parts[1].parse().map_err(|_| bad())?;
+                let i: u32 = parts[2].parse().map_err(|_| bad())?;
+                if h > 31 {
+                    return Err("at most 31 pedestrians".into());
+                }
+                a.generate = Some((k, h, i));
+            }
+            Long("frame") => a.frame = Some(num(val!()?, "--frame")? as usize),
+            Long("visibility") => {
+                a.visibility = Some(match val!()?.as_str() {
+                    "raster" => VisibilityRule::Raster,
+                    "beam" => VisibilityRule::Beam,
+                    o => return Err(format!("--visibility must be raster or beam, got `{o}`")),
+                })
+            }
+            Long("max-steps") => {
+                let n = num(val!()?, "--max-steps")?;
+                if n == 0 || n > 100_000 {
+                    return Err("--max-steps must be in 1..=100000".into());
+                }
+                a.max_steps = Some(n as u32);
+            }
+            Long("planner-config") => a.planner_config = Some(PathBuf::from(val!()?)),
+            Long("jobs") => {
+                let n = num(val!()?, "--jobs")?;
+                if n == 0 {
+                    return Err("--jobs must be at least 1".into());
+                }
+                a.jobs = Some(n as usize);
+            }
+            Long("no-progress") => a.no_progress = true,
+            _ => return Err(arg.unexpected().to_string()),
+        }
+    }
+    if a.command.is_empty() {
+        return Ok(None);
+    }
+    Ok(Some(a))
+}
+
+fn planner_config(a: &Args) -> Result<adap_rpf::PlannerConfig, String> {
+    let cfg = match &a.planner_config {
+        None => adap_rpf::PlannerConfig::default(),
+        Some(p) => {
+            let t = std::fs::read_to_string(p)
+                .map_err(|e| format!("{}: cannot read: {e}", p.display()))?;
+            serde_json::from_str(&t).map_err(|e| format!("{}: {e}", p.display()))?
+        }
+    };
+    cfg.validate().map_err(|e| e.to_string())?;
+    Ok(cfg)
+}
+
+fn write(path: &Path, text: &str) -> Result<(), String> {
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
+    }
+    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn options(a: &Args, trace: bool) -> Options {
+    Options {
+        rule: a.visibility.unwrap_or(VisibilityRule::Raster),
+        trace,
+        max_steps: a.max_steps,
+    }
+}
+
+fn print_metrics(m: &follow_bench::episode::Metrics, max_steps: u32) {
+    println!(
+        "TVR {:.1} %  collision-free {}  success {}  TPZ {:.1} s  TPrZ {:.1} s  APT {:.2} ms  ({} of {} steps)",
+        100.0 * m.tvr,
+        if m.cv > 0.5 { "yes" } else { "NO" },
+        if m.ts > 0.5 { "yes" } else { "no" },
+        m.tpz_s,
+        m.tprz_s,
+        m.apt_ms,
+        m.steps,
+        max_steps
+    );
+}
+
+/// Runs one traced episode and writes its pictures and metrics.
+fn episode_out(a: &Args, sc: &Scenario, method: Method, out: &Path) -> Result<(), String> {
+    let cfg = planner_config(a)?;
+    let opt = options(a, true);
+    let t = std::time::Instant::now();
+    let o = run(sc, method, &cfg, &opt)?;
+    let max_steps = opt.max_steps.unwrap_or_else(|| sc.max_steps());
+    println!(
+        "{} on {} ({} pedestrians, {:?} visibility): {:.2} s wall",
+        method.label(),
+        sc.name,
+        sc.density(),
+        opt.rule,
+        t.elapsed().as_secs_f64()
+    );
+    print_metrics(&o.metrics, max_steps);
+    let last = o.frames.len().saturating_sub(1);
+    let k = a.frame.unwrap_or(last).min(last);
+    let title = format!("{} — {}", method.label(), sc.name);
+    let pic = out.join("episode.svg");
+    write(&pic, &render::svg(sc, &o.frames, k, &title))?;
+    let strip: Vec<usize> = [last / 4, last / 2, 3 * last / 4]
+        .into_iter()
+        .filter(|&i| i < last)
+        .collect();
+    for (n, &i) in strip.iter().enumerate() {
+        write(
+            &out.join(format!("frame-{}.svg", n + 1)),
+            &render::svg(sc, &o.frames, i, &title),
+        )?;
+    }
+    let json = serde_json::json!({
+        "method": method.key(), "scenario": sc.name, "humans": sc.density(),
+        "max_steps": max_steps, "metrics": o.metrics,
+        "beam_vs_raster_disagreeing_steps": o.rule_disagreements,
+    });
+    write(
+        &out.join("episode.json"),
+        &serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?,
+    )?;
+    println!("wrote {} (and frame-1..3.svg, episode.json)", pic.display());
+    Ok(())
+}
+
+/// The benchmark's scenario directory: `FOLLOW_BENCH_SCENARIOS`, else `shared/followbench/
+/// scenarios` searched upward from the current directory.
+fn default_scenario_dir() -> Option<PathBuf> {
+    if let Ok(p) = std::env::var("FOLLOW_BENCH_SCENARIOS") {
+        return Some(PathBuf::from(p));
+    }
+    let mut d = std::env::current_dir().ok()?;
+    loop {
+        let c = d.join("shared/followbench/scenarios");
+        if c.is_dir() {
+            return Some(c);
+        }
+        if !d.pop() {
+            return None;
+        }
+    }
+}
+
+fn cmd_check(a: &Args) -> Result<(), String> {
+    let dir = a
+        .scenario_dir
+        .clone()
+        .or_else(default_scenario_dir)
+        .ok_or("no --scenario-dir given and no shared/followbench/scenarios found upward")?;
+    let real = scenario::load_dir(&dir).map_err(|e| e.to_string())?;
+    let instances = a.instances.unwrap_or(20);
+    let mut md = String::from("# Generator vs the benchmark's scenario files\n\n");
+    md.push_str(&format!(
+        "Real: {} files in `{}`; generated: {instances} instances per scenario and density, seed {}.\nEach cell: mean [min, max].\n\n",
+        real.len(),
+        dir.display(),
+        a.seed
+    ));
+    md.push_str("| scenario | source | peds | start x | start y | goal x | goal y | start–goal dist | min start sep | min dist to target |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    let f = |t: (f64, f64, f64)| format!("{:.2} [{:.2}, {:.2}]", t.0, t.1, t.2);
     for k in Kind::ALL {
-        for h in [5, 30] {
-            let sc = generate(k, h, 1, 1);
-            let t = std::time::Instant::now();
-            let o = run(
-                &sc,
-                Method::AdapRpf,
-                &cfg,
-                &Options {
-                    rule: VisibilityRule::Raster,
-                    trace: false,
-                    max_steps: None,
-                },
-            )
-            .unwrap();
-            println!(
-                "{:?} {} {:?} {:.2}s",
-                k,
-                h,
-                o.metrics,
-                t.elapsed().as_secs_f64()
-            );
+        let r: Vec<&Scenario> = real.iter().filter(|s| s.kind == k).collect();
+        let dens: Vec<usize> = {
+            let mut d: Vec<usize> = r.iter().map(|s| s.density()).collect();
+            d.sort_unstable();
+            d.dedup();
+            d
+        };
+        let g = sweep::generated(&[k], &dens, instances, a.seed);
+        let gr: Vec<&Scenario> = g.iter().collect();
+        for (name, set) in [("real", &r), ("generated", &gr)] {
+            let s = scenario::stats(set);
+            md.push_str(&format!(
+                "| {} | {name} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} |\n",
+                k.name(),
+                s.n,
+                f(s.sx),
+                f(s.sy),
+                f(s.gx),
+                f(s.gy),
+                f(s.len),
+                s.min_sep,
+                s.min_target
+            ));
+        }
+    }
+    // Visibility rule difference, measured on the real files with Adap-RPF.
+    let cfg = planner_config(a)?;
+    use rayon::prelude::*;
+    let res: Vec<(u32, u32, f64, f64)> = real
+        .par_iter()
+        .map(|sc| {
+            let ra =
+                run(sc, Method::AdapRpf, &cfg, &options(a, true)).map_err(|e| e.to_string())?;
+            let mut ob = options(a, false);
+            ob.rule = VisibilityRule::Beam;
+            let rb = run(sc, Method::AdapRpf, &cfg, &ob).map_err(|e| e.to_string())?;
+            Ok((
+                ra.rule_disagreements,
+                ra.metrics.steps,
+                ra.metrics.tvr,
+                rb.metrics.tvr,
+            ))
+        })
+        .collect::<Result<_, String>>()?;
+    let dis: u32 = res.iter().map(|r| r.0).sum();
+    let steps: u32 = res.iter().map(|r| r.1).sum();
+    let tvr_r = res.iter().map(|r| r.2).sum::<f64>() / res.len() as f64 * 100.0;
+    let tvr_b = res.iter().map(|r| r.3).sum::<f64>() / res.len() as f64 * 100.0;
+    md.push_str(&format!(
+        "\n## Visibility rule: raster + flood fill (used) vs single beam hit\n\nAdap-RPF on the {} real files: the two rules disagree on {dis} of {steps} steps ({:.2} %); mean TVR {:.2} % (raster) vs {:.2} % (beam rule, separate runs).\n",
+        real.len(),
+        100.0 * dis as f64 / steps.max(1) as f64,
+        tvr_r,
+        tvr_b
+    ));
+    print!("{md}");
+    if let Some(out) = &a.out {
+        write(&out.join("scenario-check.md"), &md)?;
+    }
+    Ok(())
+}
+
+fn cmd_sweep(a: &Args) -> Result<(), String> {
+    let cfg = planner_config(a)?;
+    let methods = a.methods.clone().unwrap_or_else(|| Method::ALL.to_vec());
+    let kinds = a.scenarios.clone().unwrap_or_else(|| Kind::ALL.to_vec());
+    let dens = a
+        .densities
+        .clone()
+        .unwrap_or_else(|| report::PAPER_DENSITIES.to_vec());
+    let scs: Vec<Scenario> = match &a.scenario_dir {
+        Some(d) => scenario::load_dir(d)
+            .map_err(|e| e.to_string())?
+            .into_iter()
+            .filter(|s| kinds.contains(&s.kind) && dens.contains(&s.density()))
+            .collect(),
+        None => sweep::generated(&kinds, &dens, a.instances.unwrap_or(20), a.seed),
+    };
+    if scs.is_empty() {
+        return Err("no scenario selected".into());
+    }
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out/sweep"));
+    println!(
+        "{} methods x {} scenario instances = {} episodes on {} threads",
+        methods.len(),
+        scs.len(),
+        methods.len() * scs.len(),
+        rayon::current_num_threads()
+    );
+    let wall = std::time::Instant::now();
+    let cpu0 = cpu_seconds();
+    let eps = sweep::run_all(&methods, &scs, &cfg, &options(a, false), !a.no_progress)?;
+    let wall_s = wall.elapsed().as_secs_f64();
+    let cpu_s = cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
+    let rows = sweep::aggregate(&methods, &eps);
+    write(
+        &out.join("results.json"),
+        &serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?,
+    )?;
+    write(
+        &out.join("episodes.json"),
+        &serde_json::to_string(&eps).map_err(|e| e.to_string())?,
+    )?;
+    let mut all = String::new();
+    for m in Metric::ALL {
+        let t = report::markdown(&rows, &methods, m);
+        write(&out.join(format!("{}.md", m.key())), &t)?;
+        write(
+            &out.join(format!("{}.svg", m.key())),
+            &report::plot(&rows, &methods, m),
+        )?;
+        all.push_str(&t);
+        all.push('\n');
+    }
+    let meta = serde_json::json!({
+        "episodes": eps.len(), "wall_s": wall_s, "cpu_s": cpu_s, "threads": rayon::current_num_threads(),
+        "seed": a.seed, "visibility": a.visibility.unwrap_or(VisibilityRule::Raster),
+        "source": a.scenario_dir.as_ref().map_or("generated".to_string(), |d| d.display().to_string()),
+        "planner_config": cfg,
+    });
+    write(
+        &out.join("run.json"),
+        &serde_json::to_string_pretty(&meta).map_err(|e| e.to_string())?,
+    )?;
+    write(&out.join("tables.md"), &all)?;
+    println!(
+        "{}",
+        report::markdown(&rows, &methods, Metric::Tsr)
+            .split("### Per scenario")
+            .next()
+            .unwrap_or("")
+    );
+    println!(
+        "{} episodes in {:.1} s wall{}; wrote {}",
+        eps.len(),
+        wall_s,
+        cpu_s.map_or(String::new(), |c| format!(", {c:.1} s CPU")),
+        out.display()
+    );
+    Ok(())
+}
+
+/// Process CPU time (user + system) from /proc/self/stat, if available.
+fn cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = s.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ut: f64 = f.get(11)?.parse().ok()?;
+    let st: f64 = f.get(12)?.parse().ok()?;
+    Some((ut + st) / 100.0)
+}
+
+fn real_main() -> Result<(), String> {
+    let Some(a) = parse_args()? else {
+        print!("{HELP}");
+        return Ok(());
+    };
+    if let Some(j) = a.jobs {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(j)
+            .build_global()
+            .map_err(|e| e.to_string())?;
+    }
+    match a.command.as_str() {
+        "demo" => {
+            let sc = scenario::generate(Kind::Crowd, 10, 1, 1);
+            let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out/demo"));
+            episode_out(&a, &sc, a.method.unwrap_or(Method::AdapRpf), &out)
+        }
+        "episode" => {
+            let sc = match (&a.scenario, a.generate) {
+                (Some(p), None) => scenario::load_file(p).map_err(|e| e.to_string())?,
+                (None, Some((k, h, i))) => scenario::generate(k, h, i, a.seed),
+                _ => {
+                    return Err(
+                        "episode needs exactly one of --scenario FILE or --generate KIND:H:I"
+                            .into(),
+                    )
+                }
+            };
+            let out = a
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("out/episode"));
+            episode_out(&a, &sc, a.method.unwrap_or(Method::AdapRpf), &out)
+        }
+        "sweep" => cmd_sweep(&a),
+        "check-scenarios" => cmd_check(&a),
+        c => Err(format!("unknown command `{c}` (try --help)")),
+    }
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("follow-bench: error: {e}");
+            ExitCode::from(2)
         }
     }
 }
