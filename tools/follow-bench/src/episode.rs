@@ -47,6 +47,10 @@ pub struct Metrics {
     pub apt_ms: f64,
     /// Steps simulated.
     pub steps: u32,
+    /// Whom the robot hit (0 = the target, i = pedestrian i), if it did.
+    pub hit: Option<usize>,
+    /// Robot speed when it hit, m/s.
+    pub hit_speed: f64,
 }
 
 /// The metrics of an episode from its per-step facts (ended by a collision or after
@@ -73,6 +77,8 @@ pub fn metrics(facts: &[StepFacts], max_steps: u32) -> Metrics {
         tprz_s: tprz as f64 * DT,
         apt_ms: facts.iter().map(|f| f.plan_s).sum::<f64>() / n * 1e3,
         steps: facts.len() as u32,
+        hit: None,
+        hit_speed: 0.0,
     }
 }
 
@@ -147,6 +153,7 @@ pub fn run_with(sc: &Scenario, mut ctl: Box<dyn Controller>, opt: &Options) -> O
     let mut frames = Vec::new();
     let mut visible = true;
     let mut disagreements = 0;
+    let mut hit_info = None;
     for step in 0..max_steps {
         let people = observe(&world);
         let input = Input {
@@ -170,7 +177,11 @@ pub fn run_with(sc: &Scenario, mut ctl: Box<dyn Controller>, opt: &Options) -> O
             disagreements += 1;
         }
         let rp = world.robot.pos();
-        let collision = world.robot_collides();
+        let hit = world.robot_collision();
+        let collision = hit.is_some();
+        if let Some(h) = hit {
+            hit_info = Some((h, world.robot.v));
+        }
         facts.push(StepFacts {
             visible,
             target_dist: rp.dist(pos[0]),
@@ -200,8 +211,13 @@ pub fn run_with(sc: &Scenario, mut ctl: Box<dyn Controller>, opt: &Options) -> O
             break;
         }
     }
+    let mut m = metrics(&facts, max_steps);
+    if let Some((h, v)) = hit_info {
+        m.hit = Some(h);
+        m.hit_speed = v;
+    }
     Outcome {
-        metrics: metrics(&facts, max_steps),
+        metrics: m,
         facts,
         frames,
         rule_disagreements: disagreements,

@@ -372,7 +372,8 @@ impl Kalman {
 
 /// Fixed point 1.8 m behind the KF-predicted target on the line from the robot, one goal
 /// per predicted step (20 steps, 2 s; held beyond); when the target is not visible, a goal
-/// 0.2 m behind its predicted position at +2 s. Tracked by the library's MPPI.
+/// 0.2 m behind its predicted position at +2 s. Tracked by the library's MPPI. Our
+/// addition: a goal is never closer than 1.8 m to the target's current position.
 struct KfFollower {
     tr: Tracker,
     kf: Kalman,
@@ -402,10 +403,14 @@ impl Controller for KfFollower {
                 let p = self.kf.predict(k.min(20) as f64 * dt);
                 let d = p - robot;
                 let l = d.norm();
-                if l > 1.8 {
-                    p - d / l * 1.8
+                let g = if l > 1.8 { p - d / l * 1.8 } else { robot };
+                // Our addition: never closer than 1.8 m to where the target is now (the
+                // slow KF keeps predicting motion after the target stops).
+                let dz = z - robot;
+                if g.dist(z) < 1.8 && dz.norm() > 1e-6 {
+                    z - dz / dz.norm() * 1.8
                 } else {
-                    robot
+                    g
                 }
             } else {
                 let p = self.kf.predict(2.0);

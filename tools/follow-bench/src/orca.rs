@@ -276,11 +276,11 @@ mod tests {
 
     #[test]
     fn head_on_pair_deviates_symmetrically() {
-        // A at (0,0) moving +x, B at (3,0) moving −x: both must turn, by mirror-image amounts.
+        // A at (0,0) moving +x, B at (2.5,0) moving −x (collision within τ = 1 s): both must turn, by mirror-image amounts.
         let p = OrcaParams::BENCH;
         let mut lines = Vec::new();
         let (pa, va) = (V2::new(0.0, 0.0), V2::new(1.0, 0.01));
-        let (pb, vb) = (V2::new(3.0, 0.0), V2::new(-1.0, -0.01));
+        let (pb, vb) = (V2::new(2.5, 0.0), V2::new(-1.0, -0.01));
         let a = orca_velocity(
             pa,
             va,
@@ -297,7 +297,8 @@ mod tests {
             &p,
             &mut lines,
         );
-        assert!(a.y.abs() > 0.05, "A does not deviate: {a:?}");
+        assert!((a - va).norm() > 0.1, "A does not react: {a:?}");
+        assert!((b - vb).norm() > 0.1, "B does not react: {b:?}");
         assert!((a + b).norm() < 1e-9, "not reciprocal: {a:?} {b:?}");
     }
 }

@@ -25,7 +25,12 @@ fn polyline(out: &mut String, v: &View, pts: &[V2], style: &str) {
     if pts.len() < 2 {
         return;
     }
-    let _ = write!(out, "<polyline fill=\"none\" {style} points=\"");
+    let fill = if style.contains("fill=") {
+        ""
+    } else {
+        "fill=\"none\" "
+    };
+    let _ = write!(out, "<polyline {fill}{style} points=\"");
     for &q in pts {
         let (x, y) = v.p(q);
         let _ = write!(out, "{x:.1},{y:.1} ");
@@ -97,7 +102,7 @@ pub fn svg(sc: &Scenario, frames: &[Frame], upto: usize, title: &str) -> String 
         &mut out,
         &v,
         &scan_poly,
-        "stroke=\"#c9e3ff\" stroke-width=\"1\" fill-opacity=\"0\"",
+        "stroke=\"#c9e3ff\" stroke-width=\"1\" fill=\"#eef6ff\"",
     );
     for &e in &ends {
         let (x, y) = v.p(e);

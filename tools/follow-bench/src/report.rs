@@ -290,6 +290,9 @@ pub fn markdown(rows: &[Row], methods: &[Method], metric: Metric) -> String {
     s
 }
 
+/// (name, colour, dashed, points) of one plotted line.
+type Series<'a> = (String, &'a str, bool, Vec<(usize, f64)>);
+
 const COLOURS: [&str; 8] = [
     "#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#ff7f0e", "#17becf", "#7f7f7f",
 ];
@@ -299,7 +302,7 @@ const COLOURS: [&str; 8] = [
 pub fn plot(rows: &[Row], methods: &[Method], metric: Metric) -> String {
     let ds = densities(rows);
     let (w, h, ml, mr, mt, mb) = (720.0, 420.0, 60.0, 300.0, 40.0, 50.0);
-    let mut series: Vec<(String, &str, bool, Vec<(usize, f64)>)> = Vec::new();
+    let mut series: Vec<Series<'_>> = Vec::new();
     for (i, &m) in methods.iter().enumerate() {
         let pts: Vec<(usize, f64)> = ds
             .iter()

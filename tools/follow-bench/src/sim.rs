@@ -163,7 +163,7 @@ pub fn waypoints(start: V2, goal: V2) -> Vec<V2> {
         .step_by(WAYPOINT_SKIP)
         .map(|&c| centre(c))
         .collect();
-    if (path.len() - 1) % WAYPOINT_SKIP != 0 {
+    if !(path.len() - 1).is_multiple_of(WAYPOINT_SKIP) {
         w.push(centre(path[path.len() - 1]));
     }
     w
@@ -506,10 +506,15 @@ impl World {
 
     /// Does the robot's footprint touch anyone (distance ≤ 0.3 m)?
     pub fn robot_collides(&self) -> bool {
+        self.robot_collision().is_some()
+    }
+
+    /// The first person (0 = target) the robot's footprint touches, if any.
+    pub fn robot_collision(&self) -> Option<usize> {
         let r = &self.robot;
         self.people
             .iter()
-            .any(|p| footprint_distance(r.x, r.y, r.theta, p.pos) <= PERSON_RADIUS)
+            .position(|p| footprint_distance(r.x, r.y, r.theta, p.pos) <= PERSON_RADIUS)
     }
 
     /// One 0.1 s step: the robot applies `(v, ω)` through its acceleration rule, then the
