@@ -91,6 +91,20 @@ pub struct Options {
     pub trace: bool,
     /// Override of the episode length (steps); None = the benchmark's 2·m.
     pub max_steps: Option<u32>,
+    /// The pose handed to the controller is this far ahead of the body origin along the
+    /// heading (0 = the origin, the benchmark's robot state; 0.25 = the footprint's centre).
+    pub reference_offset: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            rule: VisibilityRule::Raster,
+            trace: false,
+            max_steps: None,
+            reference_offset: 0.0,
+        }
+    }
 }
 
 /// A recorded frame.
@@ -130,8 +144,12 @@ fn observe(world: &World) -> Vec<PersonObs> {
         .collect()
 }
 
-fn pose(r: &Robot) -> Pose2 {
-    Pose2::new(r.x as f32, r.y as f32, r.theta as f32)
+fn pose(r: &Robot, offset: f64) -> Pose2 {
+    Pose2::new(
+        (r.x + offset * r.theta.cos()) as f32,
+        (r.y + offset * r.theta.sin()) as f32,
+        r.theta as f32,
+    )
 }
 
 /// Runs `method` on `sc`.
@@ -158,7 +176,7 @@ pub fn run_with(sc: &Scenario, mut ctl: Box<dyn Controller>, opt: &Options) -> O
         let people = observe(&world);
         let input = Input {
             time: Instant::from_micros(step as i64 * 100_000),
-            robot: pose(&world.robot),
+            robot: pose(&world.robot, opt.reference_offset),
             people: &people,
             target_visible: visible,
         };

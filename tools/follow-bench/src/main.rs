@@ -40,6 +40,8 @@ OPTIONS (where they apply):
     --visibility RULE         raster (the benchmark's) or beam [default: raster]
     --max-steps N             Override the episode horizon (2*m of the eval config)
     --planner-config FILE     PlannerConfig as JSON (missing fields keep their defaults)
+    --reference-offset M      Hand the planner the pose M metres ahead of the body origin
+                              (0.25 = footprint centre) [default: 0]
     --jobs N                  Worker threads [default: all cores]
     --no-progress             No progress bar
     -h, --help                This help
@@ -69,6 +71,7 @@ struct Args {
     planner_config: Option<PathBuf>,
     jobs: Option<usize>,
     no_progress: bool,
+    reference_offset: f64,
 }
 
 fn list<T>(s: &str, what: &str, f: impl Fn(&str) -> Option<T>) -> Result<Vec<T>, String> {
@@ -175,6 +178,16 @@ fn parse_args() -> Result<Option<Args>, String> {
                 a.jobs = Some(n as usize);
             }
             Long("no-progress") => a.no_progress = true,
+            Long("reference-offset") => {
+                let v = val!()?;
+                let x: f64 = v
+                    .parse()
+                    .map_err(|_| format!("--reference-offset must be a number, got `{v}`"))?;
+                if !(-1.0..=1.0).contains(&x) {
+                    return Err("--reference-offset must be within ±1 m".into());
+                }
+                a.reference_offset = x;
+            }
             _ => return Err(arg.unexpected().to_string()),
         }
     }
@@ -209,6 +222,7 @@ fn options(a: &Args, trace: bool) -> Options {
         rule: a.visibility.unwrap_or(VisibilityRule::Raster),
         trace,
         max_steps: a.max_steps,
+        reference_offset: a.reference_offset,
     }
 }
 

@@ -284,7 +284,7 @@ pub const MIN_TARGET_DISTANCE: f64 = 2.0;
 /// Generates instance `instance` of `kind` with `humans` pedestrians, deterministically from
 /// `seed`. Distributions follow the real files (see `docs/benchmark.md`): circle of radius
 /// 5 m (≤ 15 people) or 8 m around (15, 15) to the opposite point; crowd starts and goals
-/// uniform in [10.6, 19.4]²; parallel starts there, moving ±x by 2..15 m; perpendicular
+/// uniform in [10.6, 19.4]²; parallel starts there, moving ±x by 2..14 m; perpendicular
 /// x uniform in [10, 20], start and goal y in [10, 20]. Starts are at least 1.2 m apart and
 /// 2 m from the target.
 pub fn generate(kind: Kind, humans: usize, instance: u32, seed: u64) -> Scenario {
@@ -301,10 +301,17 @@ pub fn generate(kind: Kind, humans: usize, instance: u32, seed: u64) -> Scenario
     };
     let mut hs: Vec<Human> = Vec::with_capacity(humans);
     let mut tries = 0u32;
+    let mut restarts = 0u32;
     while hs.len() < humans {
         tries += 1;
-        // Relax the separation if a dense layout cannot be found (never seen at ≤ 30).
-        let sep = if tries > 20_000 { 0.8 } else { MIN_SEPARATION };
+        if tries > 2_000 && restarts < 500 {
+            // Jammed (dense circles): start the layout again.
+            hs.clear();
+            tries = 0;
+            restarts += 1;
+        }
+        // Relax the separation only if no layout was found after many restarts.
+        let sep = if restarts >= 500 { 0.8 } else { MIN_SEPARATION };
         let h = match kind {
             Kind::Circular => {
                 let r = if far { 8.0 } else { 5.0 };
@@ -322,7 +329,7 @@ pub fn generate(kind: Kind, humans: usize, instance: u32, seed: u64) -> Scenario
             }
             Kind::Parallel => {
                 let s = V2::new(uniform(&mut rng, 10.6, 19.4), uniform(&mut rng, 10.6, 19.4));
-                let len = uniform(&mut rng, 2.0, 15.0);
+                let len = uniform(&mut rng, 2.0, 14.0);
                 let dir = if rng.next_u64() & 1 == 0 { 1.0 } else { -1.0 };
                 let gx = (s.x + dir * len).clamp(0.6, 29.4);
                 Human {
@@ -445,7 +452,7 @@ mod tests {
                 assert_ne!(a.humans, generate(k, h, 4, 7).humans);
                 assert_eq!(a.humans.len(), h);
                 let st = stats(&[&a]);
-                assert!(st.min_sep >= 0.8, "{k:?} {h}: {}", st.min_sep);
+                assert!(st.min_sep >= MIN_SEPARATION, "{k:?} {h}: {}", st.min_sep);
                 assert!(st.min_target >= MIN_TARGET_DISTANCE);
             }
         }

@@ -48,8 +48,7 @@ human:
 fn opts() -> Options {
     Options {
         rule: VisibilityRule::Raster,
-        trace: false,
-        max_steps: None,
+        ..Options::default()
     }
 }
 
