@@ -199,3 +199,15 @@ fn the_robot_actually_follows() {
     assert!(last.people[0].x > 24.0, "target at {:?}", last.people[0]);
     assert!(d < 4.0, "robot {d:.2} m from the target");
 }
+
+#[test]
+fn the_tuned_configuration_file_is_a_valid_planner_config() {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs/tuned.json");
+    let text = std::fs::read_to_string(&p).unwrap();
+    let cfg: adap_rpf::PlannerConfig = serde_json::from_str(&text).unwrap();
+    cfg.validate().unwrap();
+    assert_eq!(cfg.mppi.w_enc, 100.0);
+    assert_eq!(cfg.mppi.body_offset, 0.25);
+    // Everything it does not name keeps the paper's default.
+    assert_eq!(cfg.sample, adap_rpf::PlannerConfig::default().sample);
+}
