@@ -3,7 +3,7 @@
 //! fixed-point follower and a predefined-points follower), tracked by the library's MPPI.
 
 use crate::geom::V2;
-use adap_rpf::capacity::{MAX_HORIZON, MAX_PEOPLE};
+use adap_rpf::capacity::{MAX_HORIZON, MAX_KEEPOUTS};
 use adap_rpf::mppi::{KeepOut, Mppi};
 use adap_rpf::predict::{ConstantVelocity, Predictions, TrackTable};
 use adap_rpf::sample::goal_trajectory;
@@ -239,24 +239,31 @@ impl Tracker {
         })
     }
 
-    /// Tracks `self.goals` with MPPI, keeping clear of the pedestrians and the target.
+    /// Tracks `self.goals` with MPPI, keeping clear of the pedestrians and the target with
+    /// the same keep-outs the planner builds (encroachment, target clearance and, when
+    /// configured, the steeper collision keep-out around everyone).
     fn solve(&mut self, robot: Pose2) -> Command {
         let cfg = self.cfg;
         self.steps = cfg.horizon;
-        let mut keep: Vec<KeepOut<'_>> = Vec::with_capacity(MAX_PEOPLE + 1);
+        let m = &cfg.mppi;
+        let collision = m.collision_radius > 0.0 && m.w_collision > 0.0;
+        let mut keep: Vec<KeepOut<'_>> = Vec::with_capacity(MAX_KEEPOUTS);
+        let ko = |path, radius, weight| KeepOut {
+            path,
+            radius,
+            weight,
+        };
         for j in self.preds.pedestrians() {
-            keep.push(KeepOut {
-                path: &self.preds.path[j],
-                radius: cfg.mppi.d_safe,
-                weight: cfg.mppi.w_enc,
-            });
+            keep.push(ko(&self.preds.path[j], m.d_safe, m.w_enc));
+            if collision {
+                keep.push(ko(&self.preds.path[j], m.collision_radius, m.w_collision));
+            }
         }
         if let Some(t) = self.preds.target {
-            keep.push(KeepOut {
-                path: &self.preds.path[t],
-                radius: cfg.mppi.target_clearance,
-                weight: cfg.mppi.w_target,
-            });
+            keep.push(ko(&self.preds.path[t], m.target_clearance, m.w_target));
+            if collision {
+                keep.push(ko(&self.preds.path[t], m.collision_radius, m.w_collision));
+            }
         }
         self.mppi.solve(&cfg, robot, &self.goals, &keep)
     }
