@@ -39,7 +39,8 @@ OPTIONS (where they apply):
     --frame K                 Frame to draw (episode) [default: last]
     --visibility RULE         raster (the benchmark's) or beam [default: raster]
     --max-steps N             Override the episode horizon (2*m of the eval config)
-    --planner-config FILE     PlannerConfig as JSON (missing fields keep their defaults)
+    --planner-config FILE     PlannerConfig as JSON (missing fields keep PlannerConfig::default())
+    --paper                   Use PlannerConfig::paper() (the paper's values) instead of the default
     --reference-offset M      Hand the planner the pose M metres ahead of the body origin
                               (0.25 = footprint centre) [default: 0]
     --jobs N                  Worker threads [default: all cores]
@@ -72,6 +73,7 @@ struct Args {
     jobs: Option<usize>,
     no_progress: bool,
     reference_offset: f64,
+    paper: bool,
 }
 
 fn list<T>(s: &str, what: &str, f: impl Fn(&str) -> Option<T>) -> Result<Vec<T>, String> {
@@ -178,6 +180,7 @@ fn parse_args() -> Result<Option<Args>, String> {
                 a.jobs = Some(n as usize);
             }
             Long("no-progress") => a.no_progress = true,
+            Long("paper") => a.paper = true,
             Long("reference-offset") => {
                 let v = val!()?;
                 let x: f64 = v
@@ -199,6 +202,10 @@ fn parse_args() -> Result<Option<Args>, String> {
 
 fn planner_config(a: &Args) -> Result<adap_rpf::PlannerConfig, String> {
     let cfg = match &a.planner_config {
+        None if a.paper => adap_rpf::PlannerConfig::paper(),
+        Some(_) if a.paper => {
+            return Err("give either --paper or --planner-config, not both".into())
+        }
         None => adap_rpf::PlannerConfig::default(),
         Some(p) => {
             let t = std::fs::read_to_string(p)
