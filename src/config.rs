@@ -223,18 +223,18 @@ impl Default for MppiConfig {
     fn default() -> Self {
         Self {
             samples: 500,
-            lambda: 10.0,
-            gamma: 10.0,
+            lambda: 1.0,
+            gamma: 1.0,
             std_v: core::f32::consts::SQRT_2,
             std_omega: 0.894_427_2,
             w_goal: 1.0,
-            w_enc: 4.0,
+            w_enc: 100.0,
             w_u: 0.1,
-            d_safe: 1.2,
-            target_clearance: 0.8,
-            w_target: 4.0,
-            collision_radius: 1.0,
-            w_collision: 300.0,
+            d_safe: 1.0,
+            target_clearance: 1.0,
+            w_target: 50.0,
+            collision_radius: 0.8,
+            w_collision: 1000.0,
             body_offset: 0.0,
             seed: 0x5eed_ada9,
         }
@@ -263,7 +263,7 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Self {
-            v_min: 0.0,
+            v_min: -0.5,
             v_max: 2.0,
             omega_min: -core::f32::consts::FRAC_PI_2,
             omega_max: core::f32::consts::FRAC_PI_2,
@@ -392,14 +392,21 @@ fn ordered(field: &'static str, lo: f32, hi: f32) -> Result<(), ConfigError> {
 }
 
 impl PlannerConfig {
-    /// The paper's / reference implementation's configuration: λ = 1 and no collision
-    /// keep-out (the defaults differ there; see the README).
+    /// The paper's / reference implementation's configuration: encroachment weight 4 with
+    /// d_safe 1.2 m, no collision keep-out, forward-only, λ = γ = 1 (the defaults differ
+    /// there; see the README). Only our keep-clear zone around the target (0.8 m, weight 4)
+    /// is kept, since a real robot must never drive into the person it follows.
     pub fn paper() -> Self {
         let mut c = Self::default();
         c.mppi.lambda = 1.0;
         c.mppi.gamma = 1.0;
+        c.mppi.w_enc = 4.0;
+        c.mppi.d_safe = 1.2;
         c.mppi.collision_radius = 0.0;
         c.mppi.w_collision = 0.0;
+        c.mppi.target_clearance = 0.8;
+        c.mppi.w_target = 4.0;
+        c.limits.v_min = 0.0;
         c
     }
 
@@ -536,7 +543,13 @@ mod tests {
         assert_eq!(c.sample.d_max, 1.2);
         assert_eq!(c.sample.big_m, 1000.0);
         assert_eq!(c.sample.d_star, 1.5);
-        assert_eq!(c.mppi.d_safe, 1.2);
+        let p = PlannerConfig::paper();
+        p.validate().unwrap();
+        assert_eq!(
+            (p.mppi.d_safe, p.mppi.w_enc, p.mppi.lambda),
+            (1.2, 4.0, 1.0)
+        );
+        assert_eq!(p.mppi.collision_radius, 0.0);
         assert_eq!(c.dt, 0.1);
     }
 

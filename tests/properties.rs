@@ -228,10 +228,11 @@ fn acceleration_bound_holds_between_cycles() {
 /// pedestrian standing on the path than the encroachment term alone.
 #[test]
 fn collision_keepout_adds_clearance() {
-    let base = PlannerConfig::default();
+    let mut base = PlannerConfig::paper();
+    base.mppi.collision_radius = 0.0;
     let mut strong = base;
     strong.mppi.collision_radius = 0.9;
-    strong.mppi.w_collision = 200.0;
+    strong.mppi.w_collision = 1000.0;
     strong.mppi.body_offset = 0.25;
     let spot = Vec2::new(4.0, 0.0);
     let run = |cfg: PlannerConfig| {

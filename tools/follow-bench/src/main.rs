@@ -206,7 +206,13 @@ fn planner_config(a: &Args) -> Result<adap_rpf::PlannerConfig, String> {
         Some(_) if a.paper => {
             return Err("give either --paper or --planner-config, not both".into())
         }
-        None => adap_rpf::PlannerConfig::default(),
+        None => {
+            // The benchmark robot's footprint centre is 0.25 m ahead of its pose origin
+            // (body x ∈ [−0.1, 0.6]): robot geometry, so keep-out distances start there.
+            let mut c = adap_rpf::PlannerConfig::default();
+            c.mppi.body_offset = follow_bench::sim::FOOTPRINT_CENTRE_OFFSET;
+            c
+        }
         Some(p) => {
             let t = std::fs::read_to_string(p)
                 .map_err(|e| format!("{}: cannot read: {e}", p.display()))?;

@@ -36,6 +36,9 @@ pub const ROBOT_VMAX: (f64, f64) = (2.0, std::f64::consts::PI);
 pub const ROBOT_ACC: (f64, f64) = (2.0, std::f64::consts::PI);
 /// Robot bounding radius used by the metrics, m.
 pub const ROBOT_RADIUS: f64 = 0.4451;
+/// Distance from the robot's pose origin forward to the centre of its footprint
+/// (body x ∈ [−0.1, 0.6]), m: the planner's `mppi.body_offset` for this robot.
+pub const FOOTPRINT_CENTRE_OFFSET: f32 = 0.25;
 /// Visibility grid side, cells (ego-centred, robot frame).
 pub const VIS_N: usize = 120;
 /// Visibility grid resolution, m.
