@@ -32,6 +32,27 @@ pub fn small_sin_cos(a: f32) -> (f32, f32) {
     (s, c)
 }
 
+/// min(a, b) as one SIMD instruction (`minps`): a NaN in `a` gives `b`. For the kernels,
+/// whose inputs are finite; `f32::min`'s NaN rules cost three instructions per lane.
+#[inline(always)]
+pub fn fast_min(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// max(a, b) as one SIMD instruction (`maxps`): a NaN in `a` gives `b`.
+#[inline(always)]
+pub fn fast_max(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
 /// √x for finite x ≥ 0 without a library call, so that loops over samples vectorise:
 /// the classic bit-level reciprocal-square-root estimate refined by three Newton steps
 /// (relative error below 1e-6 for normal inputs; exactly 0 for 0).

@@ -10,6 +10,7 @@ use super::noise::BANK_LEN;
 use super::KeepOut;
 use crate::capacity::{MAX_HORIZON, MAX_KEEPOUTS, MAX_SAMPLES};
 use crate::config::PlannerConfig;
+use crate::math::{fast_max, fast_min};
 use crate::types::{Pose2, Vec2};
 
 /// SIMD lanes of one chunk of samples.
@@ -84,16 +85,32 @@ impl Params {
 
     /// The applied control of a sample: nominal + σ·ε·mask, limited to `prev` ± the
     /// acceleration bound, then clamped to the velocity limits.
+    /// `ACCEL = false` skips the acceleration bound (it is infinite), saving registers.
     #[inline(always)]
-    fn control(&self, u: (f32, f32), e: (f32, f32), mask: f32, prev: (f32, f32)) -> (f32, f32) {
+    fn control<const ACCEL: bool>(
+        &self,
+        u: (f32, f32),
+        e: (f32, f32),
+        mask: f32,
+        prev: (f32, f32),
+    ) -> (f32, f32) {
         let (vmin, vmax, wmin, wmax) = self.limits;
-        let (dv, dw) = self.max_step_change;
-        let v = u.0 + self.std.0 * e.0 * mask;
-        let w = u.1 + self.std.1 * e.1 * mask;
+        let mut v = u.0 + self.std.0 * e.0 * mask;
+        let mut w = u.1 + self.std.1 * e.1 * mask;
+        if ACCEL {
+            let (dv, dw) = self.max_step_change;
+            v = fast_min(fast_max(v, prev.0 - dv), prev.0 + dv);
+            w = fast_min(fast_max(w, prev.1 - dw), prev.1 + dw);
+        }
         (
-            v.max(prev.0 - dv).min(prev.0 + dv).max(vmin).min(vmax),
-            w.max(prev.1 - dw).min(prev.1 + dw).max(wmin).min(wmax),
+            fast_min(fast_max(v, vmin), vmax),
+            fast_min(fast_max(w, wmin), wmax),
         )
+    }
+
+    /// True when an acceleration bound is configured.
+    pub fn bounded_accel(&self) -> bool {
+        self.max_step_change.0.is_finite() || self.max_step_change.1.is_finite()
     }
 }
 
@@ -170,6 +187,24 @@ impl Scratch {
         bank: &[f32; BANK_LEN],
         offsets: &[(usize, usize); MAX_HORIZON],
     ) -> u32 {
+        if p.bounded_accel() {
+            self.rollout_impl::<true>(p, start, goals, keepouts, u_v, u_w, bank, offsets)
+        } else {
+            self.rollout_impl::<false>(p, start, goals, keepouts, u_v, u_w, bank, offsets)
+        }
+    }
+
+    fn rollout_impl<const ACCEL: bool>(
+        &mut self,
+        p: &Params,
+        start: Pose2,
+        goals: &[Vec2; MAX_HORIZON],
+        keepouts: &[KeepOut<'_>],
+        u_v: &[f32; MAX_HORIZON],
+        u_w: &[f32; MAX_HORIZON],
+        bank: &[f32; BANK_LEN],
+        offsets: &[(usize, usize); MAX_HORIZON],
+    ) -> u32 {
         let nch = p.chunks;
         let (c0, s0) = (libm::cosf(start.theta), libm::sinf(start.theta));
         self.x[..nch].fill([start.x; LANES]);
@@ -204,7 +239,7 @@ impl Scratch {
                     &mut self.wp[ch],
                 );
                 for l in 0..LANES {
-                    let (v, w) = p.control(u, (ev[l], ew[l]), mask(ch, l), (vp[l], wp[l]));
+                    let (v, w) = p.control::<ACCEL>(u, (ev[l], ew[l]), mask(ch, l), (vp[l], wp[l]));
                     vp[l] = v;
                     wp[l] = w;
                     let (nx, ny, nc, ns) = unicycle_step(xs[l], ys[l], cs[l], ss[l], v, w, p.dt);
@@ -215,10 +250,10 @@ impl Scratch {
                     cost[l] += p.w_goal * goal_cost(nx - g.x, ny - g.y)
                         + p.w_u * effort(v, w)
                         + control_cost(p.gamma, u, (v - u.0, w - u.1), p.inv_var);
-                    lo_x[l] = lo_x[l].min(nx);
-                    lo_y[l] = lo_y[l].min(ny);
-                    hi_x[l] = hi_x[l].max(nx);
-                    hi_y[l] = hi_y[l].max(ny);
+                    lo_x[l] = fast_min(nx, lo_x[l]);
+                    lo_y[l] = fast_min(ny, lo_y[l]);
+                    hi_x[l] = fast_max(nx, hi_x[l]);
+                    hi_y[l] = fast_max(ny, hi_y[l]);
                 }
             }
             let fold_min = |a: &Lane| a.iter().fold(f32::INFINITY, |m, &b| m.min(b));
@@ -245,14 +280,25 @@ impl Scratch {
                 }
             }
             pairs += na as u32;
-            for &(qx, qy, r2, wgt) in &act[..na] {
+            // Chunk outer, keep-out inner: each chunk's footprint centres are computed once
+            // and its cost stays in registers across all active keep-outs.
+            if na > 0 {
+                let act = &act[..na];
                 for ch in 0..nch {
                     let (xs, ys, cs, ss) = (&self.x[ch], &self.y[ch], &self.c[ch], &self.s[ch]);
-                    let cost = &mut self.cost[ch];
+                    let mut bx = ZERO;
+                    let mut by = ZERO;
                     for l in 0..LANES {
-                        let (bx, by) = (xs[l] + off * cs[l], ys[l] + off * ss[l]);
-                        cost[l] += wgt * encroachment(goal_cost(bx - qx, by - qy), r2);
+                        bx[l] = xs[l] + off * cs[l];
+                        by[l] = ys[l] + off * ss[l];
                     }
+                    let mut acc = self.cost[ch];
+                    for &(qx, qy, r2, wgt) in act {
+                        for l in 0..LANES {
+                            acc[l] += wgt * encroachment(goal_cost(bx[l] - qx, by[l] - qy), r2);
+                        }
+                    }
+                    self.cost[ch] = acc;
                 }
             }
         }
@@ -308,6 +354,21 @@ impl Scratch {
         bank: &[f32; BANK_LEN],
         offsets: &[(usize, usize); MAX_HORIZON],
     ) {
+        if p.bounded_accel() {
+            self.update_impl::<true>(p, u_v, u_w, bank, offsets)
+        } else {
+            self.update_impl::<false>(p, u_v, u_w, bank, offsets)
+        }
+    }
+
+    fn update_impl<const ACCEL: bool>(
+        &mut self,
+        p: &Params,
+        u_v: &mut [f32; MAX_HORIZON],
+        u_w: &mut [f32; MAX_HORIZON],
+        bank: &[f32; BANK_LEN],
+        offsets: &[(usize, usize); MAX_HORIZON],
+    ) {
         self.vp[..p.chunks].fill([p.current.0; LANES]);
         self.wp[..p.chunks].fill([p.current.1; LANES]);
         for t in 0..p.steps {
@@ -321,7 +382,7 @@ impl Scratch {
                 let wts = &self.weight[ch];
                 let (vp, wp) = (&mut self.vp[ch], &mut self.wp[ch]);
                 for l in 0..LANES {
-                    let (v, w) = p.control(u, (ev[l], ew[l]), mask(ch, l), (vp[l], wp[l]));
+                    let (v, w) = p.control::<ACCEL>(u, (ev[l], ew[l]), mask(ch, l), (vp[l], wp[l]));
                     vp[l] = v;
                     wp[l] = w;
                     av[l] += wts[l] * (v - u.0);

@@ -3,7 +3,7 @@
 //! Each function is one paper equation (numbers as in the paper's PDF); the fused rollout
 //! kernel in [`super::kernel`] calls exactly these, inlined, so there is one definition.
 
-use crate::math::{small_sin_cos, sqrt_fast};
+use crate::math::{fast_max, small_sin_cos, sqrt_fast};
 
 /// One forward-Euler step of the differential-drive model (paper Eq. 11):
 /// x += v·cos θ·dt, y += v·sin θ·dt, θ += ω·dt. The heading is carried as (cos θ, sin θ)
@@ -35,7 +35,7 @@ pub fn goal_cost(dx: f32, dy: f32) -> f32 {
 /// given the squared distance `d2` and `d_safe2` = d_safe².
 #[inline(always)]
 pub fn encroachment(d2: f32, d_safe2: f32) -> f32 {
-    (d_safe2 - d2).max(0.0)
+    fast_max(d_safe2 - d2, 0.0)
 }
 
 /// Control-effort cost (paper Eq. 15): |u_k|₂ = √(v² + ω²) (a norm, not squared; the
