@@ -176,25 +176,7 @@ impl Scratch {
     /// w_enc·J_enc + w_u·J_u, plus the MPPI control cost). Keep-outs farther than their
     /// radius from the box around all samples at a step are skipped: exact pruning, their
     /// term is zero for every sample. Returns the number of (keep-out, step) pairs evaluated.
-    pub fn rollout(
-        &mut self,
-        p: &Params,
-        start: Pose2,
-        goals: &[Vec2; MAX_HORIZON],
-        keepouts: &[KeepOut<'_>],
-        u_v: &[f32; MAX_HORIZON],
-        u_w: &[f32; MAX_HORIZON],
-        bank: &[f32; BANK_LEN],
-        offsets: &[(usize, usize); MAX_HORIZON],
-    ) -> u32 {
-        if p.bounded_accel() {
-            self.rollout_impl::<true>(p, start, goals, keepouts, u_v, u_w, bank, offsets)
-        } else {
-            self.rollout_impl::<false>(p, start, goals, keepouts, u_v, u_w, bank, offsets)
-        }
-    }
-
-    fn rollout_impl<const ACCEL: bool>(
+    pub fn rollout<const ACCEL: bool>(
         &mut self,
         p: &Params,
         start: Pose2,
@@ -346,22 +328,7 @@ impl Scratch {
     }
 
     /// U_t += Σ_k w_k ε_k,t with ε the perturbation actually applied after clamping.
-    pub fn update(
-        &mut self,
-        p: &Params,
-        u_v: &mut [f32; MAX_HORIZON],
-        u_w: &mut [f32; MAX_HORIZON],
-        bank: &[f32; BANK_LEN],
-        offsets: &[(usize, usize); MAX_HORIZON],
-    ) {
-        if p.bounded_accel() {
-            self.update_impl::<true>(p, u_v, u_w, bank, offsets)
-        } else {
-            self.update_impl::<false>(p, u_v, u_w, bank, offsets)
-        }
-    }
-
-    fn update_impl<const ACCEL: bool>(
+    pub fn update<const ACCEL: bool>(
         &mut self,
         p: &Params,
         u_v: &mut [f32; MAX_HORIZON],

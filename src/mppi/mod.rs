@@ -149,12 +149,12 @@ impl Mppi {
         }
         let mut params = kernel::Params::from_config(cfg, k, steps);
         params.current = (self.current.v, self.current.omega);
-        let pruned = self.scratch.rollout(
-            &params, start, goals, keepouts, &self.u_v, &self.u_w, &self.bank, &offsets,
-        );
-        let (min_cost, ess) = self.scratch.softmax(&params);
-        self.scratch
-            .update(&params, &mut self.u_v, &mut self.u_w, &self.bank, &offsets);
+        // The acceleration bound is a compile-time switch of the kernel (saves registers).
+        let (pruned, min_cost, ess) = if params.bounded_accel() {
+            self.iterate::<true>(&params, start, goals, keepouts, &offsets)
+        } else {
+            self.iterate::<false>(&params, start, goals, keepouts, &offsets)
+        };
         for t in 0..steps {
             self.u_v[t] = crate::math::clamp_finite(self.u_v[t], l.v_min, l.v_max);
             self.u_w[t] = crate::math::clamp_finite(self.u_w[t], l.omega_min, l.omega_max);
@@ -172,6 +172,24 @@ impl Mppi {
         let cmd = Command::new(self.u_v[0], self.u_w[0]);
         self.current = cmd;
         cmd
+    }
+
+    /// Rollout, softmax and update of one solve; returns (pairs evaluated, min S, ESS).
+    fn iterate<const ACCEL: bool>(
+        &mut self,
+        params: &kernel::Params,
+        start: Pose2,
+        goals: &[Vec2; MAX_HORIZON],
+        keepouts: &[KeepOut<'_>],
+        offsets: &[(usize, usize); MAX_HORIZON],
+    ) -> (u32, f32, f32) {
+        let (bank, s) = (&self.bank, &mut self.scratch);
+        let pruned = s.rollout::<ACCEL>(
+            params, start, goals, keepouts, &self.u_v, &self.u_w, bank, offsets,
+        );
+        let (min_cost, ess) = s.softmax(params);
+        s.update::<ACCEL>(params, &mut self.u_v, &mut self.u_w, bank, offsets);
+        (pruned, min_cost, ess)
     }
 
     /// Rolls the nominal sequence out exactly (libm sin/cos) into [`Self::optimal`] and
