@@ -19,6 +19,22 @@ pub fn wall_us() -> i64 {
         .unwrap_or(0)
 }
 
+/// Maps an emit error of the wire encoder to a send error.
+fn emit_error(e: adap_rpf::wire::packet::EmitError<BodyError>) -> SendError {
+    match e {
+        adap_rpf::wire::packet::EmitError::Body(b) => SendError::Body(b),
+        _ => SendError::Body(BodyError::BufferTooSmall),
+    }
+}
+
+/// The next option value as a UTF-8 string (shared by the two command-line tools).
+pub fn string_value(p: &mut lexopt::Parser) -> Result<String, String> {
+    p.value()
+        .map_err(|e| e.to_string())?
+        .into_string()
+        .map_err(|_| "not UTF-8".to_string())
+}
+
 /// Reads a hex key file.
 pub fn load_key(path: &str) -> Result<Key, String> {
     let t = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
@@ -75,14 +91,8 @@ impl UdpTrackSender {
         let n = self
             .enc
             .tracks(m, wall_us(), &mut self.buf)
-            .map_err(|e| match e {
-                adap_rpf::wire::packet::EmitError::Body(b) => SendError::Body(b),
-                _ => SendError::Body(BodyError::BufferTooSmall),
-            })?;
-        self.sock
-            .send_to(&self.buf[..n], self.to)
-            .map(|_| ())
-            .map_err(SendError::Io)
+            .map_err(emit_error)?;
+        self.send(n)
     }
 
     /// Sends a local-map message stamped now.
@@ -90,10 +100,11 @@ impl UdpTrackSender {
         let n = self
             .enc
             .map(m, wall_us(), &mut self.buf)
-            .map_err(|e| match e {
-                adap_rpf::wire::packet::EmitError::Body(b) => SendError::Body(b),
-                _ => SendError::Body(BodyError::BufferTooSmall),
-            })?;
+            .map_err(emit_error)?;
+        self.send(n)
+    }
+
+    fn send(&self, n: usize) -> Result<(), SendError> {
         self.sock
             .send_to(&self.buf[..n], self.to)
             .map(|_| ())

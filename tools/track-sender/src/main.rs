@@ -26,12 +26,7 @@ fn run() -> Result<(), String> {
     let mut p = lexopt::Parser::from_env();
     let (mut to, mut key, mut scen, mut rate, mut dur, mut id, mut by) =
         (None, None, Scenario::Line, 10.0f64, None, 1u32, 3u32);
-    let s = |p: &mut lexopt::Parser| -> Result<String, String> {
-        p.value()
-            .map_err(|e| e.to_string())?
-            .into_string()
-            .map_err(|_| "not UTF-8".to_string())
-    };
+    let s = track_sender::string_value;
     while let Some(a) = p.next().map_err(|e| e.to_string())? {
         match a {
             Short('h') | Long("help") => {

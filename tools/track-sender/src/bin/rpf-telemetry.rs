@@ -26,12 +26,7 @@ fn run() -> Result<(), String> {
     let mut p = lexopt::Parser::from_env();
     let mut cmd = None;
     let (mut listen, mut out, mut input, mut key, mut dur) = (None, None, None, None, None);
-    let s = |p: &mut lexopt::Parser| -> Result<String, String> {
-        p.value()
-            .map_err(|e| e.to_string())?
-            .into_string()
-            .map_err(|_| "not UTF-8".to_string())
-    };
+    let s = track_sender::string_value;
     while let Some(a) = p.next().map_err(|e| e.to_string())? {
         match a {
             Short('h') | Long("help") => {
