@@ -10,6 +10,7 @@
 
 use crate::capacity::{HISTORY, MAX_HORIZON, MAX_SAMPLES, NUM_CANDIDATES};
 use crate::critic::{MppiCritics, SampleCritics};
+use crate::types::Millis;
 use core::fmt;
 use serde::{Deserialize, Serialize};
 
@@ -26,14 +27,21 @@ pub enum Problem {
     TooLarge,
     /// A lower bound that is not below its upper bound.
     NotBelowUpper,
-    /// Outside the range the algorithm is defined for.
+    /// Outside the range the algorithm is defined for, or breaking a rule between two
+    /// fields (the parameter table, [`crate::params::PARAMS`], states the range or rule).
     OutOfRange,
+    /// Text that is not what the field takes (an address, an interface name, a level).
+    Unparsable,
+    /// An empty list or text where at least one entry is needed.
+    Empty,
 }
 
-/// A rejected configuration: which field, and why.
+/// A rejected configuration: which field, and why. Every section's validation (planner,
+/// drive, watchdog, timing and the firmware's file) returns this one type; its message
+/// adds the field's valid range and unit from the parameter table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ConfigError {
-    /// Dotted path of the field, e.g. `sample.r_min`.
+    /// TOML path of the field, e.g. `planner.sample.r_min`.
     pub field: &'static str,
     /// The problem.
     pub problem: Problem,
@@ -48,8 +56,25 @@ impl fmt::Display for ConfigError {
             Problem::TooLarge => "exceeds the compile-time capacity or its upper bound",
             Problem::NotBelowUpper => "must be smaller than its upper bound",
             Problem::OutOfRange => "is outside its valid range",
+            Problem::Unparsable => "is not a valid value",
+            Problem::Empty => "must not be empty",
         };
-        write!(f, "configuration field `{}` {}", self.field, why)
+        write!(f, "configuration field `{}` {}", self.field, why)?;
+        if let Some(p) = crate::params::find(self.field) {
+            write!(f, " (valid: {}", p.range)?;
+            if !p.unit.is_empty() {
+                write!(f, " {}", p.unit)?;
+            }
+            f.write_str(")")?;
+        }
+        Ok(())
+    }
+}
+
+impl ConfigError {
+    /// The error for `field` with `problem`.
+    pub const fn new(field: &'static str, problem: Problem) -> Self {
+        Self { field, problem }
     }
 }
 
@@ -172,9 +197,9 @@ pub struct PredictConfig {
     pub history: usize,
     /// Velocity estimator.
     pub velocity: VelocityEstimator,
-    /// A track not seen for longer than this is dropped, seconds (until then it is
-    /// extrapolated from its last observation).
-    pub max_unseen_s: f32,
+    /// A track not seen for longer than this is dropped (until then it is extrapolated from
+    /// its last observation).
+    pub max_unseen_ms: Millis,
     /// Speeds below this (m/s) count as standing still: the target's last heading is kept.
     pub still_speed: f32,
     /// Start each prediction from the least-squares line through the history at its newest
@@ -193,7 +218,7 @@ impl Default for PredictConfig {
         Self {
             history: 8,
             velocity: VelocityEstimator::EndPoints,
-            max_unseen_s: 1.0,
+            max_unseen_ms: Millis::new(1000),
             still_speed: 0.05,
             smooth_position: false,
             interaction: 0.0,
@@ -208,17 +233,17 @@ impl Default for PredictConfig {
 #[serde(default, deny_unknown_fields)]
 pub struct OcclusionConfig {
     /// While the target has been unseen for at most this long, the robot keeps following
-    /// its predicted path (status `Following`), seconds.
-    pub follow_prediction_s: f32,
+    /// its predicted path (status `Following`).
+    pub follow_prediction_ms: Millis,
     /// Then, for at most this long, it searches (status `Searching`): the target is held at
-    /// its predicted position at [`Self::follow_prediction_s`] (where it should re-emerge
+    /// its predicted position at [`Self::follow_prediction_ms`] (where it should re-emerge
     /// from behind its occluder) and the sampler picks the point with the clearest view of
-    /// it; afterwards the target's track is dropped (status `TargetLost`), seconds; 0 = no
-    /// search (the target is dropped after the follow phase).
-    pub search_s: f32,
+    /// it; afterwards the target's track is dropped (status `TargetLost`); 0 = no search
+    /// (the target is dropped after the follow phase).
+    pub search_ms: Millis,
     /// An unseen track is extrapolated at its velocity for at most this long after it was
-    /// last seen (then its position is held), seconds.
-    pub max_extrapolation_s: f32,
+    /// last seen (then its position is held).
+    pub max_extrapolation_ms: Millis,
     /// Growth of an unseen pedestrian's encroachment radius (`mppi.d_safe`), metres per
     /// second unseen; 0 = fixed radius until the track is dropped (`predict.max_unseen_s`).
     pub uncertainty_growth: f32,
@@ -229,9 +254,9 @@ pub struct OcclusionConfig {
 impl Default for OcclusionConfig {
     fn default() -> Self {
         Self {
-            follow_prediction_s: 0.8,
-            search_s: 6.0,
-            max_extrapolation_s: 3.0,
+            follow_prediction_ms: Millis::new(800),
+            search_ms: Millis::new(6000),
+            max_extrapolation_ms: Millis::new(3000),
             uncertainty_growth: 0.3,
             uncertainty_max: 0.6,
         }
@@ -242,16 +267,20 @@ impl OcclusionConfig {
     /// Every switch off: the target is dropped like any track, no growth, unbounded
     /// extrapolation.
     pub const OFF: OcclusionConfig = OcclusionConfig {
-        follow_prediction_s: 0.0,
-        search_s: 0.0,
-        max_extrapolation_s: 3600.0,
+        follow_prediction_ms: Millis::ZERO,
+        search_ms: Millis::ZERO,
+        max_extrapolation_ms: Millis::from_secs(3600),
         uncertainty_growth: 0.0,
         uncertainty_max: 0.0,
     };
 
     /// How long the target's track is kept unseen: the follow phase plus the search.
-    pub fn target_max_unseen_s(&self) -> f32 {
-        self.follow_prediction_s + self.search_s
+    pub fn target_max_unseen(&self) -> Millis {
+        Millis::new(
+            self.follow_prediction_ms
+                .get()
+                .saturating_add(self.search_ms.get()),
+        )
     }
 }
 
@@ -479,8 +508,8 @@ impl Default for Ablation {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerConfig {
-    /// Control / prediction step, s (paper 0.1).
-    pub dt: f32,
+    /// Control / prediction step Δt (paper 0.1 s); [`Self::dt`] gives it in seconds.
+    pub dt_ms: Millis,
     /// Prediction and MPPI horizon N = T in steps, ≤ [`MAX_HORIZON`] (reference 25).
     pub horizon: usize,
     /// How people's motion is predicted over the horizon.
@@ -500,7 +529,7 @@ pub struct PlannerConfig {
 impl Default for PlannerConfig {
     fn default() -> Self {
         Self {
-            dt: 0.1,
+            dt_ms: Millis::new(100),
             horizon: 25,
             predict: PredictConfig::default(),
             occlusion: OcclusionConfig::default(),
@@ -563,6 +592,48 @@ fn count(field: &'static str, n: usize, max: usize) -> Result<(), ConfigError> {
     }
 }
 
+/// `Ok` when `lo <= x <= hi` (NaN is never), else [`Problem::OutOfRange`] naming `field`.
+pub(crate) fn within<T: PartialOrd>(
+    field: &'static str,
+    x: T,
+    lo: T,
+    hi: T,
+) -> Result<(), ConfigError> {
+    if lo <= x && x <= hi {
+        Ok(())
+    } else {
+        Err(ConfigError::new(field, Problem::OutOfRange))
+    }
+}
+
+/// `Ok` when `0 < x <= hi`, else the error naming `field`.
+pub(crate) fn positive_upto(field: &'static str, x: f32, hi: f32) -> Result<(), ConfigError> {
+    positive(field, x)?;
+    within(field, x, 0.0, hi)
+}
+
+/// `Ok` when `min <= d <= max` ms, else the error naming `field`.
+pub(crate) fn duration(
+    field: &'static str,
+    d: Millis,
+    min: u32,
+    max: u32,
+) -> Result<(), ConfigError> {
+    if d.get() < min {
+        Err(ConfigError {
+            field,
+            problem: Problem::NotPositive,
+        })
+    } else if d.get() > max {
+        Err(ConfigError {
+            field,
+            problem: Problem::TooLarge,
+        })
+    } else {
+        Ok(())
+    }
+}
+
 fn ordered(field: &'static str, lo: f32, hi: f32) -> Result<(), ConfigError> {
     if lo < hi {
         Ok(())
@@ -593,62 +664,78 @@ impl PlannerConfig {
         // The reference keeps every track ever seen and predicts it from its last
         // observation with its velocity (a lost target stays frozen where it was last
         // seen): no search, no growth, no age limit, no extrapolation of the lag.
-        c.predict.max_unseen_s = 3600.0;
+        c.predict.max_unseen_ms = Millis::from_secs(3600);
         c.occlusion = OcclusionConfig {
-            follow_prediction_s: 3600.0,
-            search_s: 0.0,
-            max_extrapolation_s: 0.0,
+            follow_prediction_ms: Millis::from_secs(3600),
+            search_ms: Millis::ZERO,
+            max_extrapolation_ms: Millis::ZERO,
             uncertainty_growth: 0.0,
             uncertainty_max: 0.0,
         };
         c
     }
 
+    /// The control / prediction step Δt, seconds.
+    pub fn dt(&self) -> f32 {
+        self.dt_ms.as_secs_f32()
+    }
+
     /// Checks every field; the first problem found is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("dt", self.dt)?;
-        if self.dt > 1.0 {
-            return Err(ConfigError {
-                field: "dt",
-                problem: Problem::OutOfRange,
-            });
-        }
-        count("horizon", self.horizon, MAX_HORIZON)?;
+        duration("planner.dt_ms", self.dt_ms, 1, 1000)?;
+        count("planner.horizon", self.horizon, MAX_HORIZON)?;
 
         let p = &self.predict;
-        count("predict.history", p.history, HISTORY)?;
+        count("planner.predict.history", p.history, HISTORY)?;
         if p.history < 2 {
             return Err(ConfigError {
-                field: "predict.history",
+                field: "planner.predict.history",
                 problem: Problem::OutOfRange,
             });
         }
-        positive("predict.max_unseen_s", p.max_unseen_s)?;
-        non_negative("predict.still_speed", p.still_speed)?;
-        non_negative("predict.interaction", p.interaction)?;
-        non_negative("predict.interaction_range", p.interaction_range)?;
+        duration(
+            "planner.predict.max_unseen_ms",
+            p.max_unseen_ms,
+            1,
+            3_600_000,
+        )?;
+        non_negative("planner.predict.still_speed", p.still_speed)?;
+        non_negative("planner.predict.interaction", p.interaction)?;
+        non_negative("planner.predict.interaction_range", p.interaction_range)?;
         if let VelocityEstimator::Kalman(k) = p.velocity {
-            positive("predict.velocity.kalman.accel_noise", k.accel_noise)?;
-            positive("predict.velocity.kalman.position_noise", k.position_noise)?;
-            positive("predict.velocity.kalman.initial_speed", k.initial_speed)?;
-            positive("predict.velocity.kalman.gate", k.gate)?;
+            positive("planner.predict.velocity.kalman.accel_noise", k.accel_noise)?;
+            positive(
+                "planner.predict.velocity.kalman.position_noise",
+                k.position_noise,
+            )?;
+            positive(
+                "planner.predict.velocity.kalman.initial_speed",
+                k.initial_speed,
+            )?;
+            positive("planner.predict.velocity.kalman.gate", k.gate)?;
         }
 
         let o = &self.occlusion;
+        for (field, d) in [
+            (
+                "planner.occlusion.follow_prediction_ms",
+                o.follow_prediction_ms,
+            ),
+            ("planner.occlusion.search_ms", o.search_ms),
+            (
+                "planner.occlusion.max_extrapolation_ms",
+                o.max_extrapolation_ms,
+            ),
+        ] {
+            duration(field, d, 0, 3_600_000)?;
+        }
         for (field, x, max) in [
             (
-                "occlusion.follow_prediction_s",
-                o.follow_prediction_s,
-                3600.0,
+                "planner.occlusion.uncertainty_growth",
+                o.uncertainty_growth,
+                10.0,
             ),
-            ("occlusion.search_s", o.search_s, 3600.0),
-            (
-                "occlusion.max_extrapolation_s",
-                o.max_extrapolation_s,
-                3600.0,
-            ),
-            ("occlusion.uncertainty_growth", o.uncertainty_growth, 10.0),
-            ("occlusion.uncertainty_max", o.uncertainty_max, 10.0),
+            ("planner.occlusion.uncertainty_max", o.uncertainty_max, 10.0),
         ] {
             non_negative(field, x)?;
             if x > max {
@@ -660,76 +747,76 @@ impl PlannerConfig {
         }
 
         let s = &self.sample;
-        count("sample.candidates", s.candidates, NUM_CANDIDATES)?;
-        non_negative("sample.r_min", s.r_min)?;
-        positive("sample.r_max", s.r_max)?;
-        ordered("sample.r_min", s.r_min, s.r_max)?;
-        non_negative("sample.w_occ", s.w_occ)?;
-        non_negative("sample.w_prox", s.w_prox)?;
-        non_negative("sample.w_dist", s.w_dist)?;
-        non_negative("sample.w_trav", s.w_trav)?;
-        non_negative("sample.w_stick", s.w_stick)?;
-        positive("sample.d_max", s.d_max)?;
-        positive("sample.prox_eps", s.prox_eps)?;
-        ordered("sample.prox_eps", s.prox_eps, s.d_max)?;
-        positive("sample.big_m", s.big_m)?;
-        non_negative("sample.d_star", s.d_star)?;
-        positive("sample.v_assumed", s.v_assumed)?;
-        non_negative("sample.camera_height", s.camera_height)?;
-        positive("sample.person_radius", s.person_radius)?;
-        positive("sample.person_height", s.person_height)?;
+        count("planner.sample.candidates", s.candidates, NUM_CANDIDATES)?;
+        non_negative("planner.sample.r_min", s.r_min)?;
+        positive("planner.sample.r_max", s.r_max)?;
+        ordered("planner.sample.r_min", s.r_min, s.r_max)?;
+        non_negative("planner.sample.w_occ", s.w_occ)?;
+        non_negative("planner.sample.w_prox", s.w_prox)?;
+        non_negative("planner.sample.w_dist", s.w_dist)?;
+        non_negative("planner.sample.w_trav", s.w_trav)?;
+        non_negative("planner.sample.w_stick", s.w_stick)?;
+        positive("planner.sample.d_max", s.d_max)?;
+        positive("planner.sample.prox_eps", s.prox_eps)?;
+        ordered("planner.sample.prox_eps", s.prox_eps, s.d_max)?;
+        positive("planner.sample.big_m", s.big_m)?;
+        non_negative("planner.sample.d_star", s.d_star)?;
+        positive("planner.sample.v_assumed", s.v_assumed)?;
+        non_negative("planner.sample.camera_height", s.camera_height)?;
+        positive("planner.sample.person_radius", s.person_radius)?;
+        positive("planner.sample.person_height", s.person_height)?;
         if s.reselect_every == 0 {
             return Err(ConfigError {
-                field: "sample.reselect_every",
+                field: "planner.sample.reselect_every",
                 problem: Problem::NotPositive,
             });
         }
-        positive("sample.reselect_distance", s.reselect_distance)?;
-        non_negative("sample.hold_speed", s.hold_speed)?;
-        non_negative("sample.hold_distance", s.hold_distance)?;
+        positive("planner.sample.reselect_distance", s.reselect_distance)?;
+        non_negative("planner.sample.hold_speed", s.hold_speed)?;
+        non_negative("planner.sample.hold_distance", s.hold_distance)?;
 
         let m = &self.mppi;
-        count("mppi.samples", m.samples, MAX_SAMPLES)?;
-        positive("mppi.lambda", m.lambda)?;
-        non_negative("mppi.gamma", m.gamma)?;
-        positive("mppi.std_v", m.std_v)?;
-        positive("mppi.std_omega", m.std_omega)?;
-        non_negative("mppi.w_goal", m.w_goal)?;
-        non_negative("mppi.w_enc", m.w_enc)?;
-        non_negative("mppi.w_u", m.w_u)?;
-        non_negative("mppi.d_safe", m.d_safe)?;
-        non_negative("mppi.target_clearance", m.target_clearance)?;
-        non_negative("mppi.w_target", m.w_target)?;
-        non_negative("mppi.collision_radius", m.collision_radius)?;
-        non_negative("mppi.w_collision", m.w_collision)?;
-        finite("mppi.body_offset", m.body_offset)?;
+        count("planner.mppi.samples", m.samples, MAX_SAMPLES)?;
+        positive("planner.mppi.lambda", m.lambda)?;
+        non_negative("planner.mppi.gamma", m.gamma)?;
+        positive("planner.mppi.std_v", m.std_v)?;
+        positive("planner.mppi.std_omega", m.std_omega)?;
+        non_negative("planner.mppi.w_goal", m.w_goal)?;
+        non_negative("planner.mppi.w_enc", m.w_enc)?;
+        non_negative("planner.mppi.w_u", m.w_u)?;
+        non_negative("planner.mppi.d_safe", m.d_safe)?;
+        non_negative("planner.mppi.target_clearance", m.target_clearance)?;
+        non_negative("planner.mppi.w_target", m.w_target)?;
+        non_negative("planner.mppi.collision_radius", m.collision_radius)?;
+        non_negative("planner.mppi.w_collision", m.w_collision)?;
+        finite("planner.mppi.body_offset", m.body_offset)?;
         if m.body_offset.abs() > 2.0 {
             return Err(ConfigError {
-                field: "mppi.body_offset",
+                field: "planner.mppi.body_offset",
                 problem: Problem::OutOfRange,
             });
         }
-        non_negative("mppi.map_clearance", m.map_clearance)?;
+        non_negative("planner.mppi.map_clearance", m.map_clearance)?;
         if m.map_clearance > 5.0 {
             return Err(ConfigError {
-                field: "mppi.map_clearance",
+                field: "planner.mppi.map_clearance",
                 problem: Problem::OutOfRange,
             });
         }
-        non_negative("mppi.w_map", m.w_map)?;
+        non_negative("planner.mppi.w_map", m.w_map)?;
 
         let l = &self.limits;
-        finite("limits.v_min", l.v_min)?;
-        finite("limits.v_max", l.v_max)?;
-        finite("limits.omega_min", l.omega_min)?;
-        finite("limits.omega_max", l.omega_max)?;
-        non_negative("limits.accel_v", l.accel_v)?;
-        non_negative("limits.accel_omega", l.accel_omega)?;
-        ordered("limits.v_min", l.v_min, l.v_max)?;
-        ordered("limits.omega_min", l.omega_min, l.omega_max)?;
+        finite("planner.limits.v_min", l.v_min)?;
+        finite("planner.limits.v_max", l.v_max)?;
+        finite("planner.limits.omega_min", l.omega_min)?;
+        finite("planner.limits.omega_max", l.omega_max)?;
+        non_negative("planner.limits.accel_v", l.accel_v)?;
+        non_negative("planner.limits.accel_omega", l.accel_omega)?;
+        ordered("planner.limits.v_min", l.v_min, l.v_max)?;
+        ordered("planner.limits.omega_min", l.omega_min, l.omega_max)?;
         if l.v_min > 0.0 {
             return Err(ConfigError {
-                field: "limits.v_min",
+                field: "planner.limits.v_min",
                 problem: Problem::OutOfRange,
             });
         }
@@ -740,23 +827,23 @@ impl PlannerConfig {
             })
         };
         if l.omega_min > 0.0 {
-            return out_of_range("limits.omega_min");
+            return out_of_range("planner.limits.omega_min");
         }
         if l.omega_max < 0.0 {
-            return out_of_range("limits.omega_max");
+            return out_of_range("planner.limits.omega_max");
         }
         // |ω|·dt must stay small for the rollout's series sin/cos (see math::small_sin_cos).
-        if l.omega_max.abs() * self.dt > 0.4 {
-            return out_of_range("limits.omega_max");
+        if l.omega_max.abs() * self.dt() > 0.4 {
+            return out_of_range("planner.limits.omega_max");
         }
-        if l.omega_min.abs() * self.dt > 0.4 {
-            return out_of_range("limits.omega_min");
+        if l.omega_min.abs() * self.dt() > 0.4 {
+            return out_of_range("planner.limits.omega_min");
         }
         if l.v_max.abs() > 10.0 {
-            return out_of_range("limits.v_max");
+            return out_of_range("planner.limits.v_max");
         }
         if l.v_min.abs() > 10.0 {
-            return out_of_range("limits.v_min");
+            return out_of_range("planner.limits.v_min");
         }
         Ok(())
     }
@@ -791,7 +878,7 @@ mod tests {
             (1.2, 4.0, 1.0)
         );
         assert_eq!(p.mppi.collision_radius, 0.0);
-        assert_eq!(c.dt, 0.1);
+        assert_eq!(c.dt(), 0.1);
     }
 
     fn err(f: impl FnOnce(&mut PlannerConfig)) -> ConfigError {
@@ -802,9 +889,9 @@ mod tests {
 
     #[test]
     fn each_bad_value_names_its_field() {
-        assert_eq!(err(|c| c.sample.w_occ = -1.0).field, "sample.w_occ");
+        assert_eq!(err(|c| c.sample.w_occ = -1.0).field, "planner.sample.w_occ");
         assert_eq!(err(|c| c.sample.w_occ = -1.0).problem, Problem::Negative);
-        assert_eq!(err(|c| c.sample.r_min = 3.0).field, "sample.r_min");
+        assert_eq!(err(|c| c.sample.r_min = 3.0).field, "planner.sample.r_min");
         assert_eq!(
             err(|c| c.sample.r_min = 3.0).problem,
             Problem::NotBelowUpper
@@ -813,42 +900,67 @@ mod tests {
             err(|c| c.limits.v_max = f32::INFINITY).problem,
             Problem::NotFinite
         );
-        assert_eq!(err(|c| c.limits.v_max = f32::NAN).field, "limits.v_max");
+        assert_eq!(
+            err(|c| c.limits.v_max = f32::NAN).field,
+            "planner.limits.v_max"
+        );
         assert_eq!(
             err(|c| c.mppi.samples = MAX_SAMPLES + 1).problem,
             Problem::TooLarge
         );
         assert_eq!(err(|c| c.mppi.samples = 0).problem, Problem::NotPositive);
-        assert_eq!(err(|c| c.horizon = MAX_HORIZON + 1).field, "horizon");
-        assert_eq!(err(|c| c.dt = 0.0).field, "dt");
-        assert_eq!(err(|c| c.mppi.lambda = 0.0).field, "mppi.lambda");
-        assert_eq!(err(|c| c.predict.history = 1).field, "predict.history");
+        assert_eq!(
+            err(|c| c.horizon = MAX_HORIZON + 1).field,
+            "planner.horizon"
+        );
+        assert_eq!(err(|c| c.dt_ms = Millis::ZERO).field, "planner.dt_ms");
+        assert_eq!(
+            err(|c| c.dt_ms = Millis::new(1001)).problem,
+            Problem::TooLarge
+        );
+        assert_eq!(err(|c| c.mppi.lambda = 0.0).field, "planner.mppi.lambda");
+        assert_eq!(
+            err(|c| c.predict.history = 1).field,
+            "planner.predict.history"
+        );
         assert_eq!(
             err(|c| c.sample.reselect_every = 0).field,
-            "sample.reselect_every"
+            "planner.sample.reselect_every"
         );
-        assert_eq!(err(|c| c.limits.omega_max = 5.0).field, "limits.omega_max");
+        assert_eq!(
+            err(|c| c.limits.omega_max = 5.0).field,
+            "planner.limits.omega_max"
+        );
         // Each limit check names the field that broke it.
-        assert_eq!(err(|c| c.limits.omega_max = -0.1).field, "limits.omega_max");
-        assert_eq!(err(|c| c.limits.omega_min = -5.0).field, "limits.omega_min");
-        assert_eq!(err(|c| c.limits.v_min = -11.0).field, "limits.v_min");
-        assert_eq!(err(|c| c.limits.v_max = 11.0).field, "limits.v_max");
+        assert_eq!(
+            err(|c| c.limits.omega_max = -0.1).field,
+            "planner.limits.omega_max"
+        );
+        assert_eq!(
+            err(|c| c.limits.omega_min = -5.0).field,
+            "planner.limits.omega_min"
+        );
+        assert_eq!(
+            err(|c| c.limits.v_min = -11.0).field,
+            "planner.limits.v_min"
+        );
+        assert_eq!(err(|c| c.limits.v_max = 11.0).field, "planner.limits.v_max");
         assert_eq!(
             err(|c| c.mppi.map_clearance = f32::NAN).field,
-            "mppi.map_clearance"
+            "planner.mppi.map_clearance"
         );
         assert_eq!(
             err(|c| c.mppi.map_clearance = 6.0).problem,
             Problem::OutOfRange
         );
-        assert_eq!(err(|c| c.mppi.w_map = -1.0).field, "mppi.w_map");
+        assert_eq!(err(|c| c.mppi.w_map = -1.0).field, "planner.mppi.w_map");
         assert_eq!(
             err(|c| c.mppi.w_map = f32::INFINITY).problem,
             Problem::NotFinite
         );
         assert_eq!(
-            err(|c| c.occlusion.search_s = -1.0).field,
-            "occlusion.search_s"
+            err(|c| c.occlusion.search_ms = Millis::from_secs(3601)).field,
+            "planner.occlusion.search_ms"
         );
         assert_eq!(
             err(|c| c.occlusion.uncertainty_growth = f32::NAN).problem,
@@ -870,7 +982,7 @@ mod tests {
         let e = err(|c| c.sample.w_dist = -2.0);
         assert_eq!(
             std::format!("{e}"),
-            "configuration field `sample.w_dist` must not be negative"
+            "configuration field `planner.sample.w_dist` must not be negative (valid: [0, ∞))"
         );
     }
 }

@@ -49,4 +49,4 @@ pub mod wire;
 
 pub use config::{ConfigError, PlannerConfig};
 pub use planner::{Diagnostics, Output, Planner, Status};
-pub use types::{Command, Instant, LocalMap, Observation, PersonObs, Pose2, Vec2};
+pub use types::{Command, Instant, LocalMap, Millis, Observation, PersonObs, Pose2, Vec2};

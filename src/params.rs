@@ -41,6 +41,51 @@ pub enum Range {
     Rule(&'static str),
 }
 
+impl core::fmt::Display for Bound {
+    /// A number as Rust prints it (`20`, `0.5`), ∞ as `∞`, another parameter by its path.
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Bound::Unbounded => f.write_str("∞"),
+            Bound::Incl(x) | Bound::Excl(x) => write!(f, "{x}"),
+            Bound::Key(k) | Bound::KeyExcl(k) => f.write_str(k),
+        }
+    }
+}
+
+impl Bound {
+    fn included(self) -> bool {
+        matches!(self, Bound::Incl(_) | Bound::Key(_))
+    }
+}
+
+impl core::fmt::Display for Range {
+    /// `[0, 3600]`, `(0, ∞)`, `a, b, c`, or the rule's words.
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            Range::Any => f.write_str("any"),
+            Range::Between(lo, hi) => {
+                let open = if lo.included() { '[' } else { '(' };
+                let close = if hi.included() { ']' } else { ')' };
+                if lo == Bound::Unbounded {
+                    write!(f, "{open}−∞, {hi}{close}")
+                } else {
+                    write!(f, "{open}{lo}, {hi}{close}")
+                }
+            }
+            Range::OneOf(words) => {
+                for (i, w) in words.iter().enumerate() {
+                    if i > 0 {
+                        f.write_str(", ")?;
+                    }
+                    f.write_str(w)?;
+                }
+                Ok(())
+            }
+            Range::Rule(text) => f.write_str(text),
+        }
+    }
+}
+
 /// One configuration parameter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Param {
@@ -96,7 +141,7 @@ const fn incl(lo: f64, hi: f64) -> Range {
 #[rustfmt::skip]
 pub const PARAMS: &[Param] = &[
     // [planner] (PlannerConfig, src/config.rs)
-    p("planner.dt", "s", "paper 0.1", Rule("(0, 1], = timing.plan_period_ms / 1000"),
+    p("planner.dt_ms", "ms", "paper 100", Rule("[1, 1000], = timing.plan_period_ms"),
         "control and prediction step"),
     p("planner.horizon", "steps", "ref. 25", upto(MAX_HORIZON),
         "prediction and MPPI horizon N = T (capacity 30)"),
@@ -105,7 +150,7 @@ pub const PARAMS: &[Param] = &[
         "observations used per track (capacity 8)"),
     p("planner.predict.velocity", "", "paper CVM", OneOf(&["end_points", "least_squares", "kalman"]),
         "velocity estimator of the constant-velocity model (kalman: `{ kalman = { accel_noise, position_noise, initial_speed, gate } }` sets its noise)"),
-    p("planner.predict.max_unseen_s", "s", "ref. ∞ (every track kept)", POS,
+    p("planner.predict.max_unseen_ms", "ms", "ref. ∞ (every track kept)", incl(1.0, 3_600_000.0),
         "a track unseen this long is dropped (extrapolated until then)"),
     p("planner.predict.still_speed", "m/s", "—", NON_NEG,
         "slower than this counts as standing (the target's heading is kept)"),
@@ -116,11 +161,11 @@ pub const PARAMS: &[Param] = &[
     p("planner.predict.interaction_range", "m", "—", NON_NEG,
         "range of that push"),
     // [planner.occlusion] (not in the paper)
-    p("planner.occlusion.follow_prediction_s", "s", "—", incl(0.0, 3600.0),
+    p("planner.occlusion.follow_prediction_ms", "ms", "—", incl(0.0, 3_600_000.0),
         "an unseen target is followed along its prediction this long (below watchdog.target_missing_ms)"),
-    p("planner.occlusion.search_s", "s", "—", incl(0.0, 3600.0),
+    p("planner.occlusion.search_ms", "ms", "—", incl(0.0, 3_600_000.0),
         "then searched for this long (status Searching), then dropped (0 = no search)"),
-    p("planner.occlusion.max_extrapolation_s", "s", "—", incl(0.0, 3600.0),
+    p("planner.occlusion.max_extrapolation_ms", "ms", "—", incl(0.0, 3_600_000.0),
         "an unseen track is extrapolated at most this long, then held"),
     p("planner.occlusion.uncertainty_growth", "m/s", "—", incl(0.0, 10.0),
         "growth of an unseen pedestrian's encroachment radius (0 = fixed)"),
@@ -210,9 +255,9 @@ pub const PARAMS: &[Param] = &[
     p("planner.limits.v_max", "m/s", "ref. 2", Between(KeyExcl("planner.limits.v_min"), Incl(10.0)),
         "highest linear velocity of the plan"),
     p("planner.limits.omega_min", "rad/s", "ref. −π/2",
-        Rule("[−0.4 / planner.dt, 0], below omega_max"), "lowest angular velocity of the plan"),
+        Rule("[−400 / planner.dt_ms, 0], below omega_max"), "lowest angular velocity of the plan"),
     p("planner.limits.omega_max", "rad/s", "ref. π/2",
-        Rule("[0, 0.4 / planner.dt], above omega_min"), "highest angular velocity of the plan"),
+        Rule("[0, 400 / planner.dt_ms], above omega_min"), "highest angular velocity of the plan"),
     p("planner.limits.accel_v", "m/s²", "— (none)", NON_NEG,
         "linear acceleration bound modelled in the rollouts and applied to the output (0 = none)"),
     p("planner.limits.accel_omega", "rad/s²", "— (none)", NON_NEG,
@@ -262,7 +307,7 @@ pub const PARAMS: &[Param] = &[
     p("timing.io_period_ms", "ms", "—", incl(5.0, 100.0),
         "I/O tick period (a motion command every tick)"),
     p("timing.plan_period_ms", "ms", "—",
-        Rule("a multiple of io_period_ms in [io_period_ms, 1000], = planner.dt · 1000"),
+        Rule("a multiple of io_period_ms in [io_period_ms, 1000], = planner.dt_ms"),
         "longest time between planning cycles: without fresh tracks a fallback cycle starts one tick after it"),
     p("timing.min_plan_interval_ms", "ms", "—",
         Between(Key("timing.release_offset_ms"), Key("timing.plan_period_ms")),
@@ -306,7 +351,7 @@ pub const PARAMS: &[Param] = &[
     // [log]
     p("log.level", "", "—", OneOf(&["off", "error", "warn", "info", "debug", "trace"]),
         "log level"),
-    p("log.stats_every_s", "s", "—", Any, "a statistics line this often (0 = never)"),
+    p("log.stats_every_ms", "ms", "—", Any, "a statistics line this often (0 = never)"),
 ];
 
 /// The row of a parameter, by TOML path.

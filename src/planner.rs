@@ -128,8 +128,8 @@ impl Planner {
     pub fn new(cfg: PlannerConfig) -> Result<Self, ConfigError> {
         cfg.validate()?;
         let mut tracks = TrackTable::new();
-        tracks.set_max_unseen(cfg.predict.max_unseen_s);
-        tracks.set_target_max_unseen(cfg.occlusion.target_max_unseen_s());
+        tracks.set_max_unseen(cfg.predict.max_unseen_ms.as_secs_f32());
+        tracks.set_target_max_unseen(cfg.occlusion.target_max_unseen().as_secs_f32());
         Ok(Self {
             cfg,
             tracks,
@@ -230,17 +230,17 @@ impl Planner {
             .tracks
             .update(obs.time, obs.people, robot, obs.target_id);
         let cvm = ConstantVelocity::new(cfg.predict.velocity, cfg.predict.history)
-            .with_max_extrapolation(cfg.occlusion.max_extrapolation_s)
+            .with_max_extrapolation(cfg.occlusion.max_extrapolation_ms.as_secs_f32())
             .with_smoothing(cfg.predict.smooth_position);
         self.preds
-            .compute(&self.tracks, &cvm, obs.time, cfg.dt, steps, obs.target_id);
+            .compute(&self.tracks, &cvm, obs.time, cfg.dt(), steps, obs.target_id);
         let interaction = crate::predict::interact::Interaction {
             strength: cfg.predict.interaction,
             range: cfg.predict.interaction_range,
             relax_s: 0.5,
             max_speed: 2.0,
         };
-        crate::predict::interact::apply(&mut self.preds, robot, cfg.dt, &interaction);
+        crate::predict::interact::apply(&mut self.preds, robot, cfg.dt(), &interaction);
         self.diag.people = self.preds.len;
         let Some(target) = self.preds.target else {
             self.sampler.reset();
@@ -366,7 +366,7 @@ impl Planner {
 /// True when a target unseen for `unseen_s` seconds is being searched for: a search is
 /// configured and the follow-the-prediction phase is over.
 pub fn is_searching(o: &OcclusionConfig, unseen_s: f32) -> bool {
-    o.search_s > 0.0 && unseen_s > o.follow_prediction_s
+    !o.search_ms.is_zero() && unseen_s > o.follow_prediction_ms.as_secs_f32()
 }
 
 /// How much a pedestrian's encroachment radius grows after `unseen_s` seconds unseen:

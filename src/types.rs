@@ -35,11 +35,74 @@ impl Instant {
         (self.micros.saturating_sub(earlier.micros)) as f32 * 1e-6
     }
 
+    /// This instant `d` later (saturating).
+    pub const fn after(self, d: Millis) -> Self {
+        self.add_micros(d.as_micros())
+    }
+
     /// This instant shifted by `micros` microseconds (saturating).
     pub const fn add_micros(self, micros: i64) -> Self {
         Self {
             micros: self.micros.saturating_add(micros),
         }
+    }
+}
+
+/// A duration in whole milliseconds: the one type of every duration in the configuration
+/// (in a file, an integer under a key ending in `_ms`; at most `u32::MAX` ms, 49 days).
+/// Points in time are [`Instant`]s, in µs; [`Instant::after`] and [`Millis::as_secs_f32`]
+/// bridge the two.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
+#[serde(transparent)]
+pub struct Millis(u32);
+
+impl Millis {
+    /// No time.
+    pub const ZERO: Millis = Millis(0);
+
+    /// `ms` milliseconds.
+    pub const fn new(ms: u32) -> Self {
+        Self(ms)
+    }
+
+    /// `s` whole seconds (saturating at `u32::MAX` ms).
+    pub const fn from_secs(s: u32) -> Self {
+        Self(s.saturating_mul(1000))
+    }
+
+    /// The number of milliseconds.
+    pub const fn get(self) -> u32 {
+        self.0
+    }
+
+    /// The number of microseconds (exact).
+    pub const fn as_micros(self) -> i64 {
+        self.0 as i64 * 1000
+    }
+
+    /// Seconds, for the planner's maths: `ms / 1000` rounded once, so that e.g. 800 ms is
+    /// exactly the `f32` nearest 0.8.
+    pub fn as_secs_f32(self) -> f32 {
+        self.0 as f32 / 1000.0
+    }
+
+    /// True for zero.
+    pub const fn is_zero(self) -> bool {
+        self.0 == 0
+    }
+}
+
+impl core::fmt::Display for Millis {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{} ms", self.0)
+    }
+}
+
+impl From<Millis> for core::time::Duration {
+    fn from(m: Millis) -> Self {
+        core::time::Duration::from_millis(m.0 as u64)
     }
 }
 

@@ -34,9 +34,10 @@
 //! | robot not in CAN mode, v1 firmware | zero at once | no |
 //! | planner overrun | fallback: decelerate for this planning period | no |
 
+use crate::config::{duration, positive_upto, ConfigError, Problem};
 use crate::drive::ControlState;
 use crate::planner::Status;
-use crate::types::{Command, Instant};
+use crate::types::{Command, Instant, Millis};
 use serde::{Deserialize, Serialize};
 
 /// The robot sets its own speed to zero after this long without a 0x111 (communication
@@ -53,13 +54,13 @@ pub const RESEED_GAP_US: i64 = 50_000;
 #[serde(default, deny_unknown_fields)]
 pub struct WatchdogConfig {
     /// No valid track frame for this long → decelerate, ms.
-    pub track_timeout_ms: u32,
+    pub track_timeout_ms: Millis,
     /// Target absent from the track frames for this long → stop, ms.
-    pub target_missing_ms: u32,
+    pub target_missing_ms: Millis,
     /// No 0x211 or no 0x221 from the robot for this long → stop, ms.
-    pub feedback_timeout_ms: u32,
+    pub feedback_timeout_ms: Millis,
     /// The planner finds no feasible following point for this long → stop, ms.
-    pub no_feasible_ms: u32,
+    pub no_feasible_ms: Millis,
     /// Linear acceleration limit (normal driving and deceleration), m/s².
     pub accel_v: f32,
     /// Angular acceleration limit, rad/s².
@@ -74,61 +75,73 @@ pub struct WatchdogConfig {
     /// `resume_hold_ms`; when false (default) only an operator resume message ends it.
     pub resume_after_fault: bool,
     /// With `resume_after_fault`: how long no cause may be active before motion resumes, ms.
-    pub resume_hold_ms: u32,
+    pub resume_hold_ms: Millis,
 }
 
 impl Default for WatchdogConfig {
     fn default() -> Self {
         Self {
-            track_timeout_ms: 300,
-            target_missing_ms: 1000,
-            feedback_timeout_ms: 200,
-            no_feasible_ms: 500,
+            track_timeout_ms: Millis::new(300),
+            target_missing_ms: Millis::new(1000),
+            feedback_timeout_ms: Millis::new(200),
+            no_feasible_ms: Millis::new(500),
             accel_v: 1.0,
             accel_omega: 2.0,
             stop_decel_v: 2.0,
             stop_decel_omega: 4.0,
             overrun_limit: 5,
             resume_after_fault: false,
-            resume_hold_ms: 2000,
+            resume_hold_ms: Millis::new(2000),
         }
     }
 }
 
 impl WatchdogConfig {
     /// Checks every field; the error names it.
-    pub fn validate(&self) -> Result<(), &'static str> {
-        if !(20..=10_000).contains(&self.track_timeout_ms) {
-            return Err("watchdog.track_timeout_ms must be in [20, 10000]");
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        duration(
+            "watchdog.track_timeout_ms",
+            self.track_timeout_ms,
+            20,
+            10_000,
+        )?;
+        duration(
+            "watchdog.target_missing_ms",
+            self.target_missing_ms,
+            0,
+            10_000,
+        )?;
+        // The robot stops by itself 500 ms after its last command.
+        duration(
+            "watchdog.feedback_timeout_ms",
+            self.feedback_timeout_ms,
+            20,
+            450,
+        )?;
+        duration("watchdog.no_feasible_ms", self.no_feasible_ms, 0, 10_000)?;
+        positive_upto("watchdog.accel_v", self.accel_v, 20.0)?;
+        positive_upto("watchdog.accel_omega", self.accel_omega, 20.0)?;
+        positive_upto("watchdog.stop_decel_v", self.stop_decel_v, 20.0)?;
+        if self.stop_decel_v < self.accel_v {
+            return Err(ConfigError::new(
+                "watchdog.stop_decel_v",
+                Problem::OutOfRange,
+            ));
         }
-        if self.target_missing_ms > 10_000 {
-            return Err("watchdog.target_missing_ms must be at most 10000");
-        }
-        if !(20..=450).contains(&self.feedback_timeout_ms) {
-            return Err("watchdog.feedback_timeout_ms must be in [20, 450] (the robot stops by itself at 500)");
-        }
-        if self.no_feasible_ms > 10_000 {
-            return Err("watchdog.no_feasible_ms must be at most 10000");
-        }
-        let pos = |x: f32| x.is_finite() && x > 0.0 && x <= 20.0;
-        if !pos(self.accel_v) {
-            return Err("watchdog.accel_v must be in (0, 20] m/s²");
-        }
-        if !pos(self.accel_omega) {
-            return Err("watchdog.accel_omega must be in (0, 20] rad/s²");
-        }
-        if !pos(self.stop_decel_v) || self.stop_decel_v < self.accel_v {
-            return Err("watchdog.stop_decel_v must be in [accel_v, 20] m/s²");
-        }
-        if !pos(self.stop_decel_omega) || self.stop_decel_omega < self.accel_omega {
-            return Err("watchdog.stop_decel_omega must be in [accel_omega, 20] rad/s²");
+        positive_upto("watchdog.stop_decel_omega", self.stop_decel_omega, 20.0)?;
+        if self.stop_decel_omega < self.accel_omega {
+            return Err(ConfigError::new(
+                "watchdog.stop_decel_omega",
+                Problem::OutOfRange,
+            ));
         }
         if self.overrun_limit == 0 {
-            return Err("watchdog.overrun_limit must be at least 1");
+            return Err(ConfigError::new(
+                "watchdog.overrun_limit",
+                Problem::NotPositive,
+            ));
         }
-        if self.resume_hold_ms > 60_000 {
-            return Err("watchdog.resume_hold_ms must be at most 60000");
-        }
+        duration("watchdog.resume_hold_ms", self.resume_hold_ms, 0, 60_000)?;
         Ok(())
     }
 }
@@ -359,8 +372,8 @@ fn toward_zero(last: f32, measured: f32) -> f32 {
     }
 }
 
-fn older_than(now: Instant, t: Option<Instant>, ms: u32) -> bool {
-    t.is_none_or(|t| now.micros.saturating_sub(t.micros) > ms as i64 * 1000)
+fn older_than(now: Instant, t: Option<Instant>, limit: Millis) -> bool {
+    t.is_none_or(|t| now.micros.saturating_sub(t.micros) > limit.as_micros())
 }
 
 impl Watchdog {
@@ -483,7 +496,7 @@ impl Watchdog {
         );
         set(
             Fault::TargetLost,
-            // While the planner searches (bounded by its `occlusion.search_s`, then it
+            // While the planner searches (bounded by its `occlusion.search_ms`, then it
             // reports TargetLost) an absent target is expected; every other fault still acts.
             i.planner == Some(Status::TargetLost)
                 || (i.planner != Some(Status::Searching)
@@ -492,7 +505,7 @@ impl Watchdog {
         set(
             Fault::FeedbackTimeout,
             i.feedback_age_us
-                .is_none_or(|a| a > c.feedback_timeout_ms as i64 * 1000),
+                .is_none_or(|a| a > c.feedback_timeout_ms.as_micros()),
         );
         set(Fault::EStop, i.control == ControlState::EStop);
         set(Fault::Exception, i.control == ControlState::Exception);
@@ -526,7 +539,7 @@ impl Watchdog {
             let since = *self.no_feasible_since.get_or_insert(i.now);
             set(
                 Fault::NoFeasiblePoint,
-                i.now.micros.saturating_sub(since.micros) > c.no_feasible_ms as i64 * 1000,
+                i.now.micros.saturating_sub(since.micros) > c.no_feasible_ms.as_micros(),
             );
         } else {
             self.no_feasible_since = None;
@@ -545,9 +558,9 @@ impl Watchdog {
             return;
         }
         let since = *self.clear_since.get_or_insert(now);
-        if now.micros.saturating_sub(since.micros) >= self.cfg.resume_hold_ms as i64 * 1000 {
+        if now.micros.saturating_sub(since.micros) >= self.cfg.resume_hold_ms.as_micros() {
             log::warn!(
-                "watchdog: latched stop 0x{:04x} ended after the {} ms hold (resume_after_fault)",
+                "watchdog: latched stop 0x{:04x} ended after the {} hold (resume_after_fault)",
                 self.latched,
                 self.cfg.resume_hold_ms
             );
@@ -1028,18 +1041,18 @@ mod tests {
     fn config_validation() {
         assert!(WatchdogConfig::default().validate().is_ok());
         let e = WatchdogConfig {
-            feedback_timeout_ms: 600,
+            feedback_timeout_ms: Millis::new(600),
             ..Default::default()
         }
         .validate()
         .unwrap_err();
-        assert!(e.starts_with("watchdog.feedback_timeout_ms"));
+        assert_eq!(e.field, "watchdog.feedback_timeout_ms");
         let e = WatchdogConfig {
             stop_decel_v: 0.1,
             ..Default::default()
         }
         .validate()
         .unwrap_err();
-        assert!(e.starts_with("watchdog.stop_decel_v"));
+        assert_eq!(e.field, "watchdog.stop_decel_v");
     }
 }

@@ -131,9 +131,9 @@ fn target_disappears_then_is_lost_after_the_age_limit() {
         p.update(&obs(k * 100, Pose2::default(), Some(1), &people, None));
     }
     // Unseen: followed along its prediction, then searched for until the search gives up
-    // (occlusion.follow_prediction_s + occlusion.search_s), then lost.
+    // (occlusion.follow_prediction_ms + occlusion.search_ms), then lost.
     let o = p.config().occlusion;
-    let give_up_ms = 900 + ((o.follow_prediction_s + o.search_s) * 1000.0) as i64;
+    let give_up_ms = 900 + o.target_max_unseen().get() as i64;
     let out = p.update(&obs(1200, Pose2::default(), Some(1), &[], None));
     assert!(p.diagnostics().target_extrapolated);
     assert_ne!(out.status, Status::TargetLost);

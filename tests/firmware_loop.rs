@@ -119,7 +119,7 @@ fn fast() -> FirmwareParams {
             ..Default::default()
         },
         timing: adap_rpf::control::TimingConfig {
-            release_offset_ms: 60,
+            release_offset_ms: adap_rpf::Millis::new(60),
             ..Default::default()
         },
         ..Default::default()

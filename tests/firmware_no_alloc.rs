@@ -6,7 +6,7 @@
 use adap_rpf::control::{Firmware, FirmwareParams, InlinePlanner, MemUdp, SimRobot};
 use adap_rpf::wire::auth::AllowList;
 use adap_rpf::wire::{Key, Sender, TrackMsg, WireTrack, MAX_DATAGRAM};
-use adap_rpf::{Instant, Planner, PlannerConfig, Pose2};
+use adap_rpf::{Instant, Millis, Planner, PlannerConfig, Pose2};
 
 mod common;
 
@@ -114,10 +114,10 @@ fn no_allocation_in_the_os_loop_with_udp_and_planner_thread() {
     let params = FirmwareParams {
         // Faster than on the robot so that 1000 ticks take 5 s.
         timing: TimingConfig {
-            io_period_ms: 5,
-            plan_period_ms: 25,
-            min_plan_interval_ms: 20,
-            release_offset_ms: 15,
+            io_period_ms: Millis::new(5),
+            plan_period_ms: Millis::new(25),
+            min_plan_interval_ms: Millis::new(20),
+            release_offset_ms: Millis::new(15),
         },
         telemetry: Some(sink.local_addr().unwrap()),
         ..Default::default()

@@ -32,7 +32,7 @@ fn tracks_to_release_latency_of_the_in_process_loop() {
         telemetry: Some(sink.local_addr().unwrap()),
         ..Default::default()
     };
-    let offset_ms = params.timing.release_offset_ms as f64;
+    let offset_ms = params.timing.release_offset_ms.get() as f64;
     let clock = MonoClock::new();
     let planner = Planner::new(PlannerConfig::default()).unwrap();
     let mut exec = ThreadPlanner::spawn(planner, clock, || {}).unwrap();

@@ -4,7 +4,9 @@
 
 use adap_rpf::config::OcclusionConfig;
 use adap_rpf::planner::{is_searching, uncertainty_margin};
-use adap_rpf::{Command, Instant, Observation, PersonObs, Planner, PlannerConfig, Pose2, Status};
+use adap_rpf::{
+    Command, Instant, Millis, Observation, PersonObs, Planner, PlannerConfig, Pose2, Status,
+};
 
 fn step(r: &mut Pose2, c: Command) {
     r.x += c.v * r.theta.cos() * 0.1;
@@ -53,9 +55,9 @@ fn hidden_for_two_seconds(cfg: PlannerConfig) -> (Vec<Status>, f32, f32) {
 fn a_target_hidden_for_two_seconds_is_followed_searched_for_and_reacquired() {
     let cfg = PlannerConfig::default();
     let (st, moved, dist) = hidden_for_two_seconds(cfg);
-    // Following before; along the prediction for follow_prediction_s; then searching.
+    // Following before; along the prediction for follow_prediction_ms; then searching.
     assert!(st[..60].iter().all(|s| *s == Status::Following), "{st:?}");
-    let follow_steps = (cfg.occlusion.follow_prediction_s / 0.1).round() as usize;
+    let follow_steps = (cfg.occlusion.follow_prediction_ms.get() / 100) as usize;
     assert!(st[60..60 + follow_steps - 1]
         .iter()
         .all(|s| *s == Status::Following));
@@ -75,7 +77,7 @@ fn a_target_hidden_for_two_seconds_is_followed_searched_for_and_reacquired() {
 fn without_a_search_the_hidden_target_is_lost() {
     let cfg = PlannerConfig {
         occlusion: OcclusionConfig {
-            follow_prediction_s: 1.0,
+            follow_prediction_ms: Millis::new(1000),
             ..OcclusionConfig::OFF
         },
         ..PlannerConfig::default()
@@ -93,7 +95,8 @@ fn the_search_gives_up_after_its_time() {
     let robot = Pose2::new(0.0, 0.0, 0.0);
     let seen = [PersonObs::new(1, 1.5, 0.0)];
     let mut last = Status::Following;
-    let give_up = ((o.follow_prediction_s + o.search_s) / 0.1).round() as i64;
+    let give_up = (o.target_max_unseen().get() / 100) as i64;
+    let follow = o.follow_prediction_ms.as_secs_f32();
     for k in 0..give_up + 15 {
         let people: &[PersonObs] = if k < 10 { &seen } else { &[] };
         let out = p.update(&Observation {
@@ -104,11 +107,10 @@ fn the_search_gives_up_after_its_time() {
             map: None,
         });
         let unseen = (k - 9) as f32 * 0.1;
-        if k >= 10 && unseen < o.follow_prediction_s - 0.05 {
+        if k >= 10 && unseen < follow - 0.05 {
             assert_ne!(out.status, Status::Searching, "cycle {k}");
         }
-        if k >= 10 && unseen > o.follow_prediction_s + 0.05 && unseen < give_up as f32 * 0.1 - 0.05
-        {
+        if k >= 10 && unseen > follow + 0.05 && unseen < give_up as f32 * 0.1 - 0.05 {
             assert_eq!(out.status, Status::Searching, "cycle {k}");
         }
         last = out.status;
@@ -121,7 +123,7 @@ fn unseen_pedestrians_get_a_growing_margin_and_are_dropped() {
     let mut cfg = PlannerConfig::default();
     cfg.occlusion.uncertainty_growth = 0.5;
     cfg.occlusion.uncertainty_max = 0.4;
-    cfg.predict.max_unseen_s = 1.5;
+    cfg.predict.max_unseen_ms = Millis::new(1500);
     let o = cfg.occlusion;
     assert_eq!(uncertainty_margin(&o, 0.0), 0.0);
     assert!((uncertainty_margin(&o, 0.4) - 0.2).abs() < 1e-6);
@@ -152,7 +154,7 @@ fn unseen_pedestrians_get_a_growing_margin_and_are_dropped() {
     // Seen for 3 cycles (age 0), then the age grows by 0.1 s a cycle ...
     assert_eq!(ages[2], Some(0.0));
     assert!((ages[7].unwrap() - 0.5).abs() < 1e-4, "{ages:?}");
-    // ... until the track is dropped after max_unseen_s.
+    // ... until the track is dropped after max_unseen_ms.
     assert!(ages[17].is_some() && ages[18].is_none(), "{ages:?}");
     assert!(p.tracks().get(5).is_none());
 }

@@ -93,7 +93,11 @@ fn set(tree: &toml::Value, name: &str, value: toml::Value) -> String {
 
 /// Parses and validates; `Err` with the message when either refuses.
 fn check(text: &str) -> Result<(), String> {
-    FileConfig::parse(text)?.validate().map(|_| ())
+    FileConfig::parse(text)
+        .map_err(|e| e.to_string())?
+        .validate()
+        .map(|_| ())
+        .map_err(|e| e.to_string())
 }
 
 fn number(tree: &toml::Value, b: Bound) -> Option<(f64, bool, Option<&'static str>)> {
@@ -285,7 +289,7 @@ fn the_deployed_file_keeps_the_defaults_or_says_why() {
 
 #[test]
 fn the_turn_rate_rules_hold_at_the_default_step() {
-    // `[−0.4 / planner.dt, 0]` and `[0, 0.4 / planner.dt]`: at dt = 0.1 s, ±4 rad/s.
+    // `[−400 / planner.dt_ms, 0]` and `[0, 400 / planner.dt_ms]`: at 100 ms, ±4 rad/s.
     let tree = default_tree();
     let try_ = |name: &str, x: f64| check(&set(&tree, name, toml::Value::Float(x)));
     let (min, max) = ("planner.limits.omega_min", "planner.limits.omega_max");

@@ -5,7 +5,7 @@ use adap_rpf::drive::{CanFrame, DriveConfig, Driver};
 use adap_rpf::wire::auth::AllowList;
 use adap_rpf::wire::packet::emit;
 use adap_rpf::wire::{Key, Kind, MapMsg, Receiver, RxConfig, TelemetryMsg, TrackMsg};
-use adap_rpf::{Command, Instant};
+use adap_rpf::{Command, Instant, Millis};
 use proptest::prelude::*;
 
 fn receiver() -> Receiver {
@@ -15,8 +15,8 @@ fn receiver() -> Receiver {
         Key::new(&[7; 32]).unwrap(),
         a,
         RxConfig {
-            max_age_us: i64::MAX / 4,
-            max_future_us: i64::MAX / 4,
+            max_age: Millis::new(u32::MAX),
+            max_future: Millis::new(u32::MAX),
             ..RxConfig::default()
         },
     )

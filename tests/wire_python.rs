@@ -5,7 +5,7 @@
 use adap_rpf::capacity::{MAP_BYTES, MAX_PEOPLE};
 use adap_rpf::wire::auth::AllowList;
 use adap_rpf::wire::{Key, MapMsg, Receiver, RxConfig, Sender, TrackMsg, WireTrack, MAX_DATAGRAM};
-use adap_rpf::Pose2;
+use adap_rpf::{Millis, Pose2};
 use std::process::Command;
 
 fn python_dir() -> std::path::PathBuf {
@@ -109,8 +109,8 @@ fn python_vectors_are_byte_identical_and_accepted() {
         Key::new(&key).unwrap(),
         allow,
         RxConfig {
-            max_age_us: i64::MAX / 2,
-            max_future_us: i64::MAX / 2,
+            max_age: Millis::new(u32::MAX),
+            max_future: Millis::new(u32::MAX),
             ..RxConfig::default()
         },
     );

@@ -19,7 +19,7 @@ fuzz_target!(|data: &[u8]| {
     assert!(p.min_confidence.is_finite());
     assert!(p.drive.v_max.is_finite() && p.drive.v_min.is_finite());
     assert!(p.watchdog.accel_v.is_finite() && p.watchdog.stop_decel_v.is_finite());
-    assert!(c.planner.dt.is_finite() && c.planner.dt > 0.0);
+    assert!(c.planner.dt() > 0.0 && c.planner.dt_ms == c.timing.plan_period_ms);
     assert!(!v.allow.addrs().is_empty());
     let again = FileConfig::parse(&c.to_toml()).expect("printed configuration parses");
     assert_eq!(again, c, "printed configuration round-trips");

@@ -79,8 +79,8 @@ fuzz_target!(|input: Vec<Dgram>| {
         let expect = !d.foreign
             && !d.forged
             && kind != Kind::Telemetry
-            && age <= cfg.max_age_us
-            && age >= -cfg.max_future_us
+            && age <= cfg.max_age.as_micros()
+            && age >= -cfg.max_future.as_micros()
             && models[w].seq_ok(seq)
             && models[w].last_ts.is_none_or(|l| ts > l)
             && match kind {

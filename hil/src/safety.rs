@@ -226,8 +226,8 @@ mod tests {
         );
         let b = config_with(base, "wire", "max_seq_jump = 7");
         assert!(b.contains("max_seq_jump = 7") && !b.contains("max_seq_jump = 5"));
-        let c = config_with(base, "log", "stats_every_s = 1");
-        assert!(c.ends_with("\n[log]\nstats_every_s = 1\n"), "{c}");
+        let c = config_with(base, "log", "stats_every_ms = 1000");
+        assert!(c.ends_with("\n[log]\nstats_every_ms = 1000\n"), "{c}");
         // a key of the same name in another section stays
         let d = config_with("[a]\nk = 1\n[b]\nk = 2\n", "b", "k = 3");
         assert_eq!(d, "[a]\nk = 1\n[b]\nk = 3\n");

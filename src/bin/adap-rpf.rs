@@ -14,7 +14,7 @@ use adap_rpf::io::plan_thread::ThreadPlanner;
 use adap_rpf::io::udp::UdpTransport;
 use adap_rpf::io::{logger, rt};
 use adap_rpf::wire::{Key, Kind, MapMsg, MarkStore, Packet, ResumeMsg, TelemetryMsg, TrackMsg};
-use adap_rpf::{Command, Planner};
+use adap_rpf::{Command, Millis, Planner};
 use nix::sys::signal::{SigSet, Signal};
 use nix::sys::signalfd::{SfdFlags, SignalFd};
 use std::io::Read;
@@ -268,7 +268,7 @@ fn main() -> ExitCode {
 
 fn run(a: Args) -> Result<ExitCode, String> {
     let mut cfg = match &a.config {
-        Some(p) => FileConfig::load(p)?,
+        Some(p) => FileConfig::load(p).map_err(|e| e.to_string())?,
         None => FileConfig::default(),
     };
     if let Some(v) = &a.can_iface {
@@ -299,7 +299,7 @@ fn run(a: Args) -> Result<ExitCode, String> {
     }
     if let Some(path) = &a.decode {
         let key = if a.key_file.is_some() || a.config.is_some() {
-            Some(load_key(&cfg.wire.key_file)?)
+            Some(load_key(&cfg.wire.key_file).map_err(|e| e.to_string())?)
         } else {
             None
         };
@@ -316,8 +316,8 @@ fn run(a: Args) -> Result<ExitCode, String> {
         print!("{}", cfg.to_toml());
         return Ok(ExitCode::SUCCESS);
     }
-    let v = cfg.validate()?;
-    let key = load_key(&cfg.wire.key_file)?;
+    let v = cfg.validate().map_err(|e| e.to_string())?;
+    let key = load_key(&cfg.wire.key_file).map_err(|e| e.to_string())?;
     let planner = Planner::new(cfg.planner).map_err(|e| format!("planner: {e}"))?;
     if a.check {
         println!("configuration OK");
@@ -460,7 +460,7 @@ fn run(a: Args) -> Result<ExitCode, String> {
         notifier,
         sigfd,
         run_for: a.run_for,
-        stats_every_s: cfg.log.stats_every_s,
+        stats_every: cfg.log.stats_every_ms,
     };
     let code = if a.dry_run {
         run_loop(fw, SimRobot::default(), ctx)
@@ -479,7 +479,7 @@ struct Ctx {
     notifier: Option<Notifier>,
     sigfd: SignalFd,
     run_for: Option<f64>,
-    stats_every_s: u32,
+    stats_every: Millis,
 }
 
 fn run_loop(mut fw: Firmware<Option<FileMarkStore>>, mut can: impl CanBus, mut c: Ctx) -> ExitCode {
@@ -492,7 +492,7 @@ fn run_loop(mut fw: Firmware<Option<FileMarkStore>>, mut can: impl CanBus, mut c
     }
     let t_start = c.clock.now();
     let stop_at = c.run_for.map(|s| t_start.add_micros((s * 1e6) as i64));
-    let stats_us = c.stats_every_s as i64 * 1_000_000;
+    let stats_us = c.stats_every.as_micros();
     let mut next_stats = t_start.add_micros(stats_us);
     let mut code = ExitCode::SUCCESS;
     loop {

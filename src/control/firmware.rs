@@ -15,7 +15,7 @@ use super::transport::{CanBus, Datagrams};
 use crate::capacity::{MAP_BYTES, MAX_PEOPLE};
 use crate::drive::{ControlState, DeadReckoning, DriveConfig, Driver, FrameQueue};
 use crate::planner::{Output, Planner, Status};
-use crate::types::{Command, Instant, LocalMap, Observation, PersonObs, Pose2};
+use crate::types::{Command, Instant, LocalMap, Millis, Observation, PersonObs, Pose2};
 use crate::watchdog::{Inputs, ResumeOutcome, Watchdog, WatchdogConfig};
 use crate::wire::auth::AllowList;
 use crate::wire::packet::emit;
@@ -40,7 +40,7 @@ pub struct FirmwareParams {
     /// Tracks below this confidence are not planned around.
     pub min_confidence: f32,
     /// A local map older than this is not used, ms.
-    pub map_timeout_ms: u32,
+    pub map_timeout_ms: Millis,
     /// Most datagrams read per I/O period (over the tick and the arrival wake-ups between
     /// ticks): a flood costs a bounded amount of work per period.
     pub max_datagrams_per_tick: usize,
@@ -60,7 +60,7 @@ impl Default for FirmwareParams {
             watchdog: WatchdogConfig::default(),
             rx: RxConfig::default(),
             min_confidence: 0.0,
-            map_timeout_ms: 1000,
+            map_timeout_ms: Millis::new(1000),
             max_datagrams_per_tick: 16,
             max_frames_per_tick: 64,
             telemetry: None,
@@ -619,7 +619,7 @@ impl<S: MarkStore> Firmware<S> {
             measured: self
                 .driver
                 .motion_age_us(now)
-                .filter(|a| *a <= self.p.watchdog.feedback_timeout_ms as i64 * 1000)
+                .filter(|a| *a <= self.p.watchdog.feedback_timeout_ms.as_micros())
                 .map(|_| self.driver.measured()),
             overrun: self.overrun,
             planner: self.active_status,
@@ -674,7 +674,7 @@ impl<S: MarkStore> Firmware<S> {
             }
         }
         let fresh = self.map_time.is_some_and(|mt| {
-            now.micros.saturating_sub(mt.micros) <= self.p.map_timeout_ms as i64 * 1000
+            now.micros.saturating_sub(mt.micros) <= self.p.map_timeout_ms.as_micros()
         });
         r.has_map = fresh;
         if fresh {

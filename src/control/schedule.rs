@@ -17,7 +17,8 @@
 //! datagram's arrival and the plan that uses it; the release offset is set from the measured
 //! worst-case cycle time with a margin (docs/firmware.md).
 
-use crate::types::Instant;
+use crate::config::{duration, ConfigError, Problem};
+use crate::types::{Instant, Millis};
 use serde::{Deserialize, Serialize};
 
 /// Loop timing (TOML section `[timing]`).
@@ -25,48 +26,54 @@ use serde::{Deserialize, Serialize};
 #[serde(default, deny_unknown_fields)]
 pub struct TimingConfig {
     /// I/O tick period, ms (motion commands are sent every tick).
-    pub io_period_ms: u32,
+    pub io_period_ms: Millis,
     /// Planning period, ms (a multiple of `io_period_ms`; the planner's `dt`): without
     /// fresh tracks, a fallback cycle starts one I/O tick after this.
-    pub plan_period_ms: u32,
+    pub plan_period_ms: Millis,
     /// Shortest time between two cycles started by fresh tracks, ms, in
     /// `[release_offset_ms, plan_period_ms]`.
-    pub min_plan_interval_ms: u32,
+    pub min_plan_interval_ms: Millis,
     /// Release offset after the start of each cycle, ms, in `[1, min_plan_interval_ms]`:
     /// the measured worst-case cycle time plus a margin; a plan not done by then is an
     /// overrun (the fallback is released).
-    pub release_offset_ms: u32,
+    pub release_offset_ms: Millis,
 }
 
 impl Default for TimingConfig {
     fn default() -> Self {
         Self {
-            io_period_ms: 20,
-            plan_period_ms: 100,
-            min_plan_interval_ms: 80,
-            release_offset_ms: 5,
+            io_period_ms: Millis::new(20),
+            plan_period_ms: Millis::new(100),
+            min_plan_interval_ms: Millis::new(80),
+            release_offset_ms: Millis::new(5),
         }
     }
 }
 
 impl TimingConfig {
     /// Checks every field; the error names it.
-    pub fn validate(&self) -> Result<(), &'static str> {
-        if !(5..=100).contains(&self.io_period_ms) {
-            return Err("timing.io_period_ms must be in [5, 100] (the robot stops after 500 ms without commands)");
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        // The robot stops by itself 500 ms after its last command.
+        duration("timing.io_period_ms", self.io_period_ms, 5, 100)?;
+        let (io, plan) = (self.io_period_ms.get(), self.plan_period_ms.get());
+        if plan < io || plan % io != 0 || plan > 1000 {
+            return Err(ConfigError::new(
+                "timing.plan_period_ms",
+                Problem::OutOfRange,
+            ));
         }
-        if self.plan_period_ms < self.io_period_ms
-            || self.plan_period_ms % self.io_period_ms != 0
-            || self.plan_period_ms > 1000
-        {
-            return Err("timing.plan_period_ms must be a multiple of io_period_ms, at most 1000");
-        }
-        if self.min_plan_interval_ms < 1 || self.min_plan_interval_ms > self.plan_period_ms {
-            return Err("timing.min_plan_interval_ms must be in [1, plan_period_ms]");
-        }
-        if self.release_offset_ms < 1 || self.release_offset_ms > self.min_plan_interval_ms {
-            return Err("timing.release_offset_ms must be in [1, min_plan_interval_ms]");
-        }
+        duration(
+            "timing.min_plan_interval_ms",
+            self.min_plan_interval_ms,
+            1,
+            plan,
+        )?;
+        duration(
+            "timing.release_offset_ms",
+            self.release_offset_ms,
+            1,
+            self.min_plan_interval_ms.get(),
+        )?;
         Ok(())
     }
 }
@@ -112,7 +119,7 @@ pub struct Scheduler {
 impl Scheduler {
     /// A scheduler whose tick 0 is at `t0` (the configuration must be valid).
     pub fn new(t0: Instant, cfg: &TimingConfig) -> Self {
-        let ms = |x: u32| x.max(1) as i64 * 1000;
+        let ms = |x: Millis| x.as_micros().max(1000);
         Self {
             t0,
             period_us: ms(cfg.io_period_ms),
@@ -387,7 +394,7 @@ mod tests {
     #[test]
     fn tracks_during_a_cycle_in_flight_start_the_next_one_at_its_release() {
         let cfg = TimingConfig {
-            release_offset_ms: 60,
+            release_offset_ms: Millis::new(60),
             ..Default::default()
         };
         cfg.validate().unwrap();
@@ -414,7 +421,7 @@ mod tests {
     #[test]
     fn late_wakeups_skip_ticks_but_keep_the_grid() {
         let cfg = TimingConfig {
-            release_offset_ms: 60,
+            release_offset_ms: Millis::new(60),
             ..Default::default()
         };
         let mut s = Scheduler::new(ms(0), &cfg);
@@ -472,42 +479,42 @@ mod tests {
             (
                 "timing.release_offset_ms",
                 TimingConfig {
-                    release_offset_ms: 100,
+                    release_offset_ms: Millis::new(100),
                     ..d()
                 },
             ),
             (
                 "timing.release_offset_ms",
                 TimingConfig {
-                    release_offset_ms: 0,
+                    release_offset_ms: Millis::new(0),
                     ..d()
                 },
             ),
             (
                 "timing.min_plan_interval_ms",
                 TimingConfig {
-                    min_plan_interval_ms: 120,
+                    min_plan_interval_ms: Millis::new(120),
                     ..d()
                 },
             ),
             (
                 "timing.plan_period_ms",
                 TimingConfig {
-                    plan_period_ms: 90,
+                    plan_period_ms: Millis::new(90),
                     ..d()
                 },
             ),
             (
                 "timing.io_period_ms",
                 TimingConfig {
-                    io_period_ms: 0,
+                    io_period_ms: Millis::new(0),
                     ..d()
                 },
             ),
         ];
         for (field, bad) in cases {
             let e = bad.validate().unwrap_err();
-            assert!(e.starts_with(field), "{bad:?}: {e}");
+            assert_eq!(e.field, field, "{bad:?}: {e}");
         }
     }
 }

@@ -21,7 +21,8 @@ use super::frame::{
     FrameError, MotionCommand, MotorLow, SystemState, VehicleState, VelocityLimits,
 };
 use super::odometry::Odometer;
-use crate::types::{Command, Instant};
+use crate::config::{positive_upto, within, ConfigError};
+use crate::types::{Command, Instant, Millis};
 use serde::{Deserialize, Serialize};
 
 /// Frames produced by one tick (at most: enable, clear error, motion command).
@@ -45,7 +46,7 @@ pub struct DriveConfig {
     /// Distance between left and right wheels for odometry, m.
     pub track_width: f32,
     /// Re-send 0x421 = CAN mode at most this often while the robot reports standby, ms.
-    pub enable_retry_ms: u32,
+    pub enable_retry_ms: Millis,
     /// Send 0x441 (clear all errors) once per boot of the computer at start-up (not again
     /// after a restart of the firmware). An explicit operator decision.
     pub clear_errors_at_start: bool,
@@ -58,7 +59,7 @@ impl Default for DriveConfig {
             v_max: 1.5,
             omega_max: 1.0,
             track_width: 0.45,
-            enable_retry_ms: 100,
+            enable_retry_ms: Millis::new(100),
             clear_errors_at_start: false,
         }
     }
@@ -66,23 +67,17 @@ impl Default for DriveConfig {
 
 impl DriveConfig {
     /// Checks every field; the error names it.
-    pub fn validate(&self) -> Result<(), &'static str> {
-        let fin = |x: f32| x.is_finite();
-        if !fin(self.v_min) || self.v_min > 0.0 || self.v_min < -3.0 {
-            return Err("drive.v_min must be in [-3, 0] m/s");
-        }
-        if !fin(self.v_max) || self.v_max <= 0.0 || self.v_max > 3.0 {
-            return Err("drive.v_max must be in (0, 3] m/s");
-        }
-        if !fin(self.omega_max) || self.omega_max <= 0.0 || self.omega_max > 2.5 {
-            return Err("drive.omega_max must be in (0, 2.5] rad/s");
-        }
-        if !fin(self.track_width) || !(0.1..=2.0).contains(&self.track_width) {
-            return Err("drive.track_width must be in [0.1, 2] m");
-        }
-        if !(10..=1000).contains(&self.enable_retry_ms) {
-            return Err("drive.enable_retry_ms must be in [10, 1000]");
-        }
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        within("drive.v_min", self.v_min, -3.0, 0.0)?;
+        positive_upto("drive.v_max", self.v_max, 3.0)?;
+        positive_upto("drive.omega_max", self.omega_max, 2.5)?;
+        within("drive.track_width", self.track_width, 0.1, 2.0)?;
+        within(
+            "drive.enable_retry_ms",
+            self.enable_retry_ms,
+            Millis::new(10),
+            Millis::new(1000),
+        )?;
         Ok(())
     }
 
@@ -413,7 +408,7 @@ impl Driver {
         }
         if self.state == ControlState::Enabling {
             let due = self.last_enable.is_none_or(|t| {
-                now.micros.saturating_sub(t.micros) >= self.cfg.enable_retry_ms as i64 * 1000
+                now.micros.saturating_sub(t.micros) >= self.cfg.enable_retry_ms.as_micros()
                     || now < t
             });
             if due {
@@ -716,14 +711,11 @@ mod tests {
             v_max: f32::NAN,
             ..Default::default()
         };
-        assert!(bad.validate().unwrap_err().contains("drive.v_max"));
+        assert_eq!(bad.validate().unwrap_err().field, "drive.v_max");
         let bad = DriveConfig {
-            enable_retry_ms: 0,
+            enable_retry_ms: Millis::ZERO,
             ..Default::default()
         };
-        assert!(bad
-            .validate()
-            .unwrap_err()
-            .contains("drive.enable_retry_ms"));
+        assert_eq!(bad.validate().unwrap_err().field, "drive.enable_retry_ms");
     }
 }

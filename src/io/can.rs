@@ -5,7 +5,7 @@
 
 use crate::control::transport::CanBus;
 use crate::drive::CanFrame;
-use crate::types::Instant;
+use crate::types::{Instant, Millis};
 use socketcan::{
     CanDataFrame, CanFrame as ScFrame, CanSocket, EmbeddedFrame, Id, Socket, SocketOptions,
     StandardId,
@@ -60,13 +60,13 @@ pub fn hint(e: &std::io::Error) -> &'static str {
 }
 
 impl SocketCanBus {
-    /// A bus on `iface`, (re)opened at most every `retry_ms`. Nothing is opened until the
-    /// first [`CanBus::service`] call (or [`SocketCanBus::try_open`]).
-    pub fn new(iface: &str, retry_ms: u32) -> Self {
+    /// A bus on `iface`, (re)opened at most every `retry` (at least 10 ms). Nothing is
+    /// opened until the first [`CanBus::service`] call (or [`SocketCanBus::try_open`]).
+    pub fn new(iface: &str, retry: Millis) -> Self {
         Self {
             iface: iface.to_string(),
             sock: None,
-            retry_us: retry_ms.max(10) as i64 * 1000,
+            retry_us: retry.as_micros().max(10_000),
             next_open: Instant::from_micros(i64::MIN),
             now: Instant::from_micros(0),
             last_problem: None,
@@ -215,7 +215,7 @@ mod tests {
     fn missing_can_support_or_interface_is_handled() {
         // This kernel has no SocketCAN (EAFNOSUPPORT); elsewhere the interface is missing
         // (ENODEV). Either way: an error, a retry later, frames refused, no panic.
-        let mut bus = SocketCanBus::new("adaprpf-none0", 100);
+        let mut bus = SocketCanBus::new("adaprpf-none0", Millis::new(100));
         bus.service(Instant::from_millis(0));
         assert!(!bus.is_open());
         assert_eq!(bus.counters.open_failures, 1);
@@ -232,7 +232,7 @@ mod tests {
     fn an_existing_non_can_interface_is_handled() {
         // `lo` exists: here socket(AF_CAN) itself fails (EAFNOSUPPORT); with SocketCAN in
         // the kernel, binding a CAN socket to it may fail or succeed. Never a panic.
-        let mut bus = SocketCanBus::new("lo", 100);
+        let mut bus = SocketCanBus::new("lo", Millis::new(100));
         match bus.try_open(Instant::from_millis(0)) {
             Err(e) if e.raw_os_error() == Some(libc::EAFNOSUPPORT) => {
                 assert!(hint(&e).contains("SocketCAN"));

@@ -2,10 +2,12 @@
 //! start-up with messages naming the field. `crate::params::PARAMS` describes each one
 //! (`adap-rpf --print-params`); `deploy/adap-rpf.toml` is the deployed file.
 
+use crate::config::{duration, within, ConfigError, Problem};
 use crate::control::firmware::FirmwareParams;
 use crate::control::schedule::TimingConfig;
 use crate::drive::DriveConfig;
-use crate::params::{Bound, Range, PARAMS};
+use crate::params::{Range, PARAMS};
+use crate::types::Millis;
 use crate::watchdog::WatchdogConfig;
 use crate::wire::auth::{AllowList, MAX_SOURCES};
 use crate::wire::RxConfig;
@@ -23,14 +25,14 @@ pub struct WireSection {
     pub allow: Vec<String>,
     /// File holding the pre-shared key as hex (16..64 bytes).
     pub key_file: String,
-    /// Oldest accepted timestamp, ms behind our wall clock.
-    pub max_age_ms: u32,
-    /// Furthest accepted timestamp, ms ahead of our wall clock.
-    pub max_future_ms: u32,
+    /// Oldest accepted timestamp, behind our wall clock.
+    pub max_age_ms: Millis,
+    /// Furthest accepted timestamp, ahead of our wall clock.
+    pub max_future_ms: Millis,
     /// Tracks with a lower confidence are ignored, [0, 1].
     pub min_confidence: f32,
-    /// A local map older than this is not used, ms.
-    pub map_timeout_ms: u32,
+    /// A local map older than this is not used.
+    pub map_timeout_ms: Millis,
     /// Most datagrams read per I/O tick.
     pub max_datagrams_per_tick: u32,
     /// File keeping the high-water marks of accepted sequence numbers across restarts
@@ -51,10 +53,10 @@ impl Default for WireSection {
             listen: "0.0.0.0:47800".into(),
             allow: vec!["127.0.0.1".into()],
             key_file: "/etc/adap-rpf/key".into(),
-            max_age_ms: 250,
-            max_future_ms: 50,
+            max_age_ms: Millis::new(250),
+            max_future_ms: Millis::new(50),
             min_confidence: 0.0,
-            map_timeout_ms: 1000,
+            map_timeout_ms: Millis::new(1000),
             max_datagrams_per_tick: 16,
             replay_state_file: String::new(),
             max_seq_jump: 1_000_000,
@@ -69,8 +71,8 @@ impl Default for WireSection {
 pub struct CanSection {
     /// Interface name.
     pub iface: String,
-    /// Reopen a missing or downed interface at most this often, ms.
-    pub reopen_ms: u32,
+    /// Reopen a missing or downed interface at most this often.
+    pub reopen_ms: Millis,
     /// Most frames read per I/O tick.
     pub max_frames_per_tick: u32,
 }
@@ -79,7 +81,7 @@ impl Default for CanSection {
     fn default() -> Self {
         Self {
             iface: "can0".into(),
-            reopen_ms: 1000,
+            reopen_ms: Millis::new(1000),
             max_frames_per_tick: 64,
         }
     }
@@ -124,15 +126,15 @@ impl Default for RtSection {
 pub struct LogSection {
     /// error, warn, info, debug or trace.
     pub level: String,
-    /// Print a statistics line this often, s (0 = never).
-    pub stats_every_s: u32,
+    /// Print a statistics line this often (0 = never).
+    pub stats_every_ms: Millis,
 }
 
 impl Default for LogSection {
     fn default() -> Self {
         Self {
             level: "info".into(),
-            stats_every_s: 10,
+            stats_every_ms: Millis::from_secs(10),
         }
     }
 }
@@ -174,17 +176,82 @@ pub struct Validated {
     pub level: log::LevelFilter,
 }
 
+/// Why a configuration file was refused.
+#[derive(Debug)]
+pub enum FileError {
+    /// The file cannot be read.
+    Read {
+        /// The file.
+        path: String,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// Not TOML, an unknown key or a value of the wrong type (the parser's message names
+    /// the key and the line).
+    Syntax {
+        /// The file ("" for text given directly).
+        path: String,
+        /// What the parser said.
+        source: toml::de::Error,
+    },
+    /// A value outside its range (the same error as the core's validation).
+    Invalid(ConfigError),
+}
+
+impl std::fmt::Display for FileError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FileError::Read { path, source } => {
+                write!(f, "cannot read configuration file {path}: {source}")
+            }
+            FileError::Syntax { path, source } if path.is_empty() => {
+                write!(f, "configuration: {source}")
+            }
+            FileError::Syntax { path, source } => write!(f, "{path}: configuration: {source}"),
+            FileError::Invalid(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for FileError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            FileError::Read { source, .. } => Some(source),
+            FileError::Syntax { source, .. } => Some(source),
+            FileError::Invalid(e) => Some(e),
+        }
+    }
+}
+
+impl From<ConfigError> for FileError {
+    fn from(e: ConfigError) -> Self {
+        FileError::Invalid(e)
+    }
+}
+
+fn invalid(field: &'static str, problem: Problem) -> ConfigError {
+    ConfigError::new(field, problem)
+}
+
 impl FileConfig {
     /// Parses TOML text (unknown keys and wrong types are errors naming the key).
-    pub fn parse(text: &str) -> Result<Self, String> {
-        toml::from_str(text).map_err(|e| format!("configuration: {e}"))
+    pub fn parse(text: &str) -> Result<Self, FileError> {
+        toml::from_str(text).map_err(|source| FileError::Syntax {
+            path: String::new(),
+            source,
+        })
     }
 
     /// Reads and parses a file.
-    pub fn load(path: &str) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read configuration file {path}: {e}"))?;
-        Self::parse(&text).map_err(|e| format!("{path}: {e}"))
+    pub fn load(path: &str) -> Result<Self, FileError> {
+        let text = std::fs::read_to_string(path).map_err(|source| FileError::Read {
+            path: path.into(),
+            source,
+        })?;
+        toml::from_str(&text).map_err(|source| FileError::Syntax {
+            path: path.into(),
+            source,
+        })
     }
 
     /// The file text of this configuration.
@@ -193,105 +260,80 @@ impl FileConfig {
     }
 
     /// Checks every field (the first problem is returned, naming the field).
-    pub fn validate(&self) -> Result<Validated, String> {
-        self.planner
-            .validate()
-            .map_err(|e| format!("planner: {e}").replace("field `", "field `planner."))?;
-        self.drive.validate().map_err(str::to_string)?;
-        self.watchdog.validate().map_err(str::to_string)?;
-        self.timing.validate().map_err(str::to_string)?;
-        if (self.planner.dt * 1000.0 - self.timing.plan_period_ms as f32).abs() > 0.5 {
-            return Err(format!(
-                "planner.dt = {} s must equal timing.plan_period_ms = {} ms",
-                self.planner.dt, self.timing.plan_period_ms
-            ));
+    pub fn validate(&self) -> Result<Validated, ConfigError> {
+        self.planner.validate()?;
+        self.drive.validate()?;
+        self.watchdog.validate()?;
+        self.timing.validate()?;
+        if self.planner.dt_ms != self.timing.plan_period_ms {
+            return Err(invalid("planner.dt_ms", Problem::OutOfRange));
         }
         let w = &self.wire;
-        let listen: SocketAddr = w.listen.parse().map_err(|_| {
-            format!(
-                "wire.listen = {:?} is not an address like 0.0.0.0:47800",
-                w.listen
-            )
-        })?;
+        let listen: SocketAddr = w
+            .listen
+            .parse()
+            .map_err(|_| invalid("wire.listen", Problem::Unparsable))?;
         let mut allow = AllowList::new();
         if w.allow.is_empty() {
-            return Err("wire.allow must list at least one source address".into());
+            return Err(invalid("wire.allow", Problem::Empty));
         }
         if w.allow.len() > MAX_SOURCES {
-            return Err(format!(
-                "wire.allow lists more than {MAX_SOURCES} addresses"
-            ));
+            return Err(invalid("wire.allow", Problem::TooLarge));
         }
         for a in &w.allow {
             let ip: IpAddr = a
                 .parse()
-                .map_err(|_| format!("wire.allow: {a:?} is not an IP address"))?;
+                .map_err(|_| invalid("wire.allow", Problem::Unparsable))?;
             let _ = allow.push(ip);
         }
-        if !(10..=10_000).contains(&w.max_age_ms) {
-            return Err("wire.max_age_ms must be in [10, 10000]".into());
+        duration("wire.max_age_ms", w.max_age_ms, 10, 10_000)?;
+        duration("wire.max_future_ms", w.max_future_ms, 0, 10_000)?;
+        within("wire.min_confidence", w.min_confidence, 0.0, 1.0)?;
+        within(
+            "wire.max_datagrams_per_tick",
+            w.max_datagrams_per_tick,
+            1,
+            256,
+        )?;
+        within("wire.mark_margin", w.mark_margin, 1, 1_000_000)?;
+        within("wire.max_seq_jump", w.max_seq_jump, 0, 1 << 48)?;
+        duration("wire.map_timeout_ms", w.map_timeout_ms, 0, 60_000)?;
+        if self.can.iface.is_empty() {
+            return Err(invalid("can.iface", Problem::Empty));
         }
-        if w.max_future_ms > 10_000 {
-            return Err("wire.max_future_ms must be at most 10000".into());
+        if self.can.iface.len() > 15 {
+            return Err(invalid("can.iface", Problem::TooLarge));
         }
-        if !(w.min_confidence.is_finite() && (0.0..=1.0).contains(&w.min_confidence)) {
-            return Err("wire.min_confidence must be in [0, 1]".into());
-        }
-        if !(1..=256).contains(&w.max_datagrams_per_tick) {
-            return Err("wire.max_datagrams_per_tick must be in [1, 256]".into());
-        }
-        if !(1..=1_000_000).contains(&w.mark_margin) {
-            return Err("wire.mark_margin must be in [1, 1000000]".into());
-        }
-        if w.max_seq_jump > 1 << 48 {
-            return Err("wire.max_seq_jump must be at most 2^48".into());
-        }
-        if w.map_timeout_ms > 60_000 {
-            return Err("wire.map_timeout_ms must be at most 60000".into());
-        }
-        if self.can.iface.is_empty() || self.can.iface.len() > 15 {
-            return Err("can.iface must be an interface name of 1 to 15 characters".into());
-        }
-        if !(10..=60_000).contains(&self.can.reopen_ms) {
-            return Err("can.reopen_ms must be in [10, 60000]".into());
-        }
-        if !(1..=1024).contains(&self.can.max_frames_per_tick) {
-            return Err("can.max_frames_per_tick must be in [1, 1024]".into());
-        }
+        duration("can.reopen_ms", self.can.reopen_ms, 10, 60_000)?;
+        within(
+            "can.max_frames_per_tick",
+            self.can.max_frames_per_tick,
+            1,
+            1024,
+        )?;
         let telemetry = if self.telemetry.address.is_empty() {
             None
         } else {
-            Some(self.telemetry.address.parse::<SocketAddr>().map_err(|_| {
-                format!(
-                    "telemetry.address = {:?} is not an address like 127.0.0.1:47801",
-                    self.telemetry.address
-                )
-            })?)
-        };
-        if !(1..=99).contains(&self.rt.priority) {
-            return Err("rt.priority must be in [1, 99]".into());
-        }
-        if self.rt.io_cpu < -1
-            || self.rt.planner_cpu < -1
-            || self.rt.io_cpu > 1023
-            || self.rt.planner_cpu > 1023
-        {
-            return Err("rt.io_cpu and rt.planner_cpu must be -1 or a CPU number".into());
-        }
-        let level = parse_level(&self.log.level).ok_or_else(|| {
-            format!(
-                "log.level = {:?} must be error, warn, info, debug or trace",
-                self.log.level
+            Some(
+                self.telemetry
+                    .address
+                    .parse::<SocketAddr>()
+                    .map_err(|_| invalid("telemetry.address", Problem::Unparsable))?,
             )
-        })?;
+        };
+        within("rt.priority", self.rt.priority, 1, 99)?;
+        within("rt.io_cpu", self.rt.io_cpu, -1, 1023)?;
+        within("rt.planner_cpu", self.rt.planner_cpu, -1, 1023)?;
+        let level = parse_level(&self.log.level)
+            .ok_or_else(|| invalid("log.level", Problem::Unparsable))?;
         Ok(Validated {
             params: FirmwareParams {
                 timing: self.timing,
                 drive: self.drive,
                 watchdog: self.watchdog,
                 rx: RxConfig {
-                    max_age_us: w.max_age_ms as i64 * 1000,
-                    max_future_us: w.max_future_ms as i64 * 1000,
+                    max_age: w.max_age_ms,
+                    max_future: w.max_future_ms,
                     max_seq_jump: w.max_seq_jump,
                     mark_margin: w.mark_margin as u64,
                 },
@@ -321,31 +363,9 @@ impl FileConfig {
     }
 }
 
-fn bound(b: Bound, hi: bool) -> (String, bool) {
-    match b {
-        Bound::Unbounded => ((if hi { "∞" } else { "−∞" }).into(), false),
-        Bound::Incl(x) => (format!("{x}"), true),
-        Bound::Excl(x) => (format!("{x}"), false),
-        Bound::Key(k) => (k.into(), true),
-        Bound::KeyExcl(k) => (k.into(), false),
-    }
-}
-
 /// A range as text: `[0, 3600]`, `(0, ∞)`, `one of a, b`, or the rule's words.
 pub fn range_text(r: &Range) -> String {
-    match *r {
-        Range::Any => "any".into(),
-        Range::Between(lo, hi) => {
-            let ((l, li), (h, hi_)) = (bound(lo, false), bound(hi, true));
-            format!(
-                "{}{l}, {h}{}",
-                if li { '[' } else { '(' },
-                if hi_ { ']' } else { ')' }
-            )
-        }
-        Range::OneOf(words) => words.join(", "),
-        Range::Rule(text) => text.into(),
-    }
+    r.to_string()
 }
 
 /// The parameter table ([`PARAMS`]) as Markdown, one row per parameter, with each default read
@@ -431,18 +451,76 @@ pub fn parse_level(s: &str) -> Option<log::LevelFilter> {
 
 /// Reads a hex key file. The file must not be readable or writable by group or others
 /// (`install -m 600`): a key others can read is no key.
-pub fn load_key(path: &str) -> Result<crate::wire::Key, String> {
+pub fn load_key(path: &str) -> Result<crate::wire::Key, KeyFileError> {
     use std::os::unix::fs::PermissionsExt;
-    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read key file {path}: {e}"))?;
+    let read = |source| KeyFileError::Read {
+        path: path.into(),
+        source,
+    };
+    let meta = std::fs::metadata(path).map_err(read)?;
     let mode = meta.permissions().mode() & 0o777;
     if mode & 0o077 != 0 {
-        return Err(format!(
-            "key file {path} has mode {mode:04o}: it must not be accessible by group or others (chmod 600 {path})"
-        ));
+        return Err(KeyFileError::Exposed {
+            path: path.into(),
+            mode,
+        });
     }
-    let text =
-        std::fs::read_to_string(path).map_err(|e| format!("cannot read key file {path}: {e}"))?;
-    crate::wire::Key::from_hex(&text).map_err(|e| format!("key file {path}: {e}"))
+    let text = std::fs::read_to_string(path).map_err(read)?;
+    crate::wire::Key::from_hex(&text).map_err(|error| KeyFileError::Format {
+        path: path.into(),
+        error,
+    })
+}
+
+/// Why a key file was refused.
+#[derive(Debug)]
+pub enum KeyFileError {
+    /// The file cannot be read.
+    Read {
+        /// The file.
+        path: String,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// Group or others may read or write it.
+    Exposed {
+        /// The file.
+        path: String,
+        /// Its permission bits.
+        mode: u32,
+    },
+    /// Not a key: wrong length or not hex.
+    Format {
+        /// The file.
+        path: String,
+        /// What is wrong with its text.
+        error: crate::wire::KeyError,
+    },
+}
+
+impl std::fmt::Display for KeyFileError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            KeyFileError::Read { path, source } => {
+                write!(f, "cannot read key file {path}: {source}")
+            }
+            KeyFileError::Exposed { path, mode } => write!(
+                f,
+                "key file {path} has mode {mode:04o}: it must not be accessible by group or \
+                 others (chmod 600 {path})"
+            ),
+            KeyFileError::Format { path, error } => write!(f, "key file {path}: {error}"),
+        }
+    }
+}
+
+impl std::error::Error for KeyFileError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            KeyFileError::Read { source, .. } => Some(source),
+            _ => None,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -475,34 +553,107 @@ mod tests {
         assert!(!c.planner.sample.critics.travel && c.planner.sample.critics.distance);
         assert!(!c.planner.mppi.critics.collision && c.planner.mppi.critics.goal);
         let e = FileConfig::parse("[planner.mppi.critics]\nobstacles = false\n").unwrap_err();
-        assert!(e.contains("obstacles"), "{e}");
+        assert!(e.to_string().contains("obstacles"), "{e}");
     }
 
     #[test]
     fn errors_name_the_field() {
         let e = FileConfig::parse("[drive]\nv_maxx = 1.0\n").unwrap_err();
-        assert!(e.contains("v_maxx"), "{e}");
+        assert!(e.to_string().contains("v_maxx"), "{e}");
         let e = FileConfig::parse("[watchdog]\ntrack_timeout_ms = \"x\"\n").unwrap_err();
-        assert!(e.contains("track_timeout_ms"), "{e}");
+        assert!(e.to_string().contains("track_timeout_ms"), "{e}");
+        // A duration is whole milliseconds: a fraction or a negative number is refused by
+        // the parser, naming the key.
+        for text in [
+            "[planner]\ndt_ms = 100.5\n",
+            "[planner]\ndt_ms = -1\n",
+            "[planner.occlusion]\nsearch_ms = 1e12\n",
+        ] {
+            let e = FileConfig::parse(text).unwrap_err();
+            assert!(matches!(e, FileError::Syntax { .. }), "{text}: {e}");
+            assert!(e.to_string().contains("_ms"), "{text}: {e}");
+        }
         let bad = |t: &str| FileConfig::parse(t).unwrap().validate().unwrap_err();
-        assert!(bad("[planner]\ndt = -1.0\n").contains("planner.dt"));
-        assert!(bad("[planner.sample]\nr_min = 9.0\n").contains("planner.sample"));
-        assert!(bad("[drive]\nv_max = 9.0\n").contains("drive.v_max"));
-        assert!(bad("[timing]\nrelease_offset_ms = 0\n").contains("timing.release_offset_ms"));
-        assert!(bad("[wire]\nlisten = \"nowhere\"\n").contains("wire.listen"));
-        assert!(bad("[wire]\nallow = [\"10.0.0.300\"]\n").contains("wire.allow"));
-        assert!(bad("[wire]\nallow = []\n").contains("wire.allow"));
-        assert!(bad("[wire]\nmin_confidence = 2.0\n").contains("wire.min_confidence"));
-        assert!(bad("[telemetry]\naddress = \"x\"\n").contains("telemetry.address"));
-        assert!(bad("[can]\niface = \"\"\n").contains("can.iface"));
-        assert!(bad("[rt]\npriority = 0\n").contains("rt.priority"));
-        assert!(bad("[log]\nlevel = \"loud\"\n").contains("log.level"));
-        assert!(bad("[timing]\nplan_period_ms = 200\n").contains("planner.dt"));
-        assert!(FileConfig::parse("[planner]\ndt = nan\n")
-            .unwrap()
-            .validate()
-            .unwrap_err()
-            .contains("planner.dt"));
+        let cases = [
+            (
+                "[planner]\ndt_ms = 0\n",
+                "planner.dt_ms",
+                Problem::NotPositive,
+            ),
+            (
+                "[planner.sample]\nr_min = 9.0\n",
+                "planner.sample.r_min",
+                Problem::NotBelowUpper,
+            ),
+            ("[drive]\nv_max = 9.0\n", "drive.v_max", Problem::OutOfRange),
+            (
+                "[timing]\nrelease_offset_ms = 0\n",
+                "timing.release_offset_ms",
+                Problem::NotPositive,
+            ),
+            (
+                "[wire]\nlisten = \"nowhere\"\n",
+                "wire.listen",
+                Problem::Unparsable,
+            ),
+            (
+                "[wire]\nallow = [\"10.0.0.300\"]\n",
+                "wire.allow",
+                Problem::Unparsable,
+            ),
+            ("[wire]\nallow = []\n", "wire.allow", Problem::Empty),
+            (
+                "[wire]\nmin_confidence = 2.0\n",
+                "wire.min_confidence",
+                Problem::OutOfRange,
+            ),
+            (
+                "[wire]\nmax_age_ms = 5\n",
+                "wire.max_age_ms",
+                Problem::NotPositive,
+            ),
+            (
+                "[telemetry]\naddress = \"x\"\n",
+                "telemetry.address",
+                Problem::Unparsable,
+            ),
+            ("[can]\niface = \"\"\n", "can.iface", Problem::Empty),
+            (
+                "[can]\niface = \"a-very-long-name\"\n",
+                "can.iface",
+                Problem::TooLarge,
+            ),
+            ("[rt]\npriority = 0\n", "rt.priority", Problem::OutOfRange),
+            (
+                "[rt]\nplanner_cpu = -2\n",
+                "rt.planner_cpu",
+                Problem::OutOfRange,
+            ),
+            (
+                "[log]\nlevel = \"loud\"\n",
+                "log.level",
+                Problem::Unparsable,
+            ),
+            (
+                "[timing]\nplan_period_ms = 200\n",
+                "planner.dt_ms",
+                Problem::OutOfRange,
+            ),
+            (
+                "[planner.predict]\nmax_unseen_ms = 0\n",
+                "planner.predict.max_unseen_ms",
+                Problem::NotPositive,
+            ),
+        ];
+        for (text, field, problem) in cases {
+            assert_eq!(bad(text), ConfigError::new(field, problem), "{text}");
+        }
+        // The message names the field and its valid range from the parameter table.
+        assert_eq!(
+            bad("[watchdog]\nfeedback_timeout_ms = 600\n").to_string(),
+            "configuration field `watchdog.feedback_timeout_ms` exceeds the compile-time \
+             capacity or its upper bound (valid: [20, 450] ms)"
+        );
     }
 
     fn keys(v: &toml::Value, prefix: &str, out: &mut Vec<String>) {
@@ -540,18 +691,23 @@ mod tests {
         use std::os::unix::fs::PermissionsExt;
         std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o644)).unwrap();
         let e = load_key(p.to_str().unwrap()).unwrap_err();
+        assert!(
+            matches!(e, KeyFileError::Exposed { mode: 0o644, .. }),
+            "{e}"
+        );
+        let e = e.to_string();
         assert!(e.contains(p.to_str().unwrap()) && e.contains("0644"), "{e}");
         std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o640)).unwrap();
         assert!(load_key(p.to_str().unwrap()).is_err(), "group-readable");
         std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600)).unwrap();
         assert!(load_key(p.to_str().unwrap()).is_ok());
         std::fs::write(&p, "0011").unwrap();
-        assert!(load_key(p.to_str().unwrap())
-            .unwrap_err()
-            .contains("16 to 64"));
+        let e = load_key(p.to_str().unwrap()).unwrap_err();
+        assert!(matches!(e, KeyFileError::Format { .. }), "{e}");
+        assert!(e.to_string().contains("16 to 64"), "{e}");
         let _ = std::fs::remove_file(&p);
-        assert!(load_key("/nonexistent/key")
-            .unwrap_err()
-            .contains("cannot read"));
+        let e = load_key("/nonexistent/key").unwrap_err();
+        assert!(matches!(e, KeyFileError::Read { .. }), "{e}");
+        assert!(e.to_string().contains("cannot read"), "{e}");
     }
 }

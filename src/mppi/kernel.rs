@@ -63,7 +63,7 @@ impl Params {
         Self {
             chunks: samples.div_ceil(LANES).clamp(1, CHUNKS),
             steps,
-            dt: cfg.dt,
+            dt: cfg.dt(),
             lambda: m.lambda,
             gamma: m.gamma,
             std: (m.std_v, m.std_omega),
@@ -72,8 +72,8 @@ impl Params {
             w_goal: MppiCritic::Goal.effective_weight(m),
             w_u: MppiCritic::Effort.effective_weight(m),
             max_step_change: (
-                step_change(l.accel_v, cfg.dt),
-                step_change(l.accel_omega, cfg.dt),
+                step_change(l.accel_v, cfg.dt()),
+                step_change(l.accel_omega, cfg.dt()),
             ),
             current: (0.0, 0.0),
             body_offset: m.body_offset,

@@ -431,7 +431,7 @@ mod config_tests {
         });
         assert_eq!(
             c.validate().unwrap_err().field,
-            "predict.velocity.kalman.position_noise"
+            "planner.predict.velocity.kalman.position_noise"
         );
     }
 }

@@ -177,7 +177,7 @@ impl Sampler {
             };
         }
         let n = preds.steps.max(1);
-        let k_arr = cost::arrival_step(c, robot, s.v_assumed, cfg.dt, n) + 1;
+        let k_arr = cost::arrival_step(c, robot, s.v_assumed, cfg.dt(), n) + 1;
         let k_occ = match s.occlusion_step {
             OcclusionStep::Horizon => n,
             OcclusionStep::Arrival => k_arr,

@@ -21,7 +21,7 @@ pub mod sender;
 pub mod telemetry;
 pub mod tracks;
 
-pub use auth::{Key, ReplayWindow};
+pub use auth::{Key, KeyError, ReplayWindow};
 pub use map::MapMsg;
 pub use packet::{Kind, Packet, HEADER_LEN, MAX_DATAGRAM, TAG_LEN};
 pub use receiver::{

@@ -21,6 +21,7 @@
 use super::auth::{AllowList, Key, ReplayError, ReplayWindow};
 use super::packet::{Kind, Packet, PacketError};
 use super::{BodyError, MapMsg, ResumeMsg, TrackMsg};
+use crate::types::Millis;
 use core::net::IpAddr;
 
 /// Message kinds the firmware accepts, each with its own window and mark: tracks, map, resume.
@@ -39,10 +40,10 @@ const fn slot(kind: Kind) -> Option<usize> {
 /// Freshness, replay and filtering limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RxConfig {
-    /// Oldest accepted timestamp, µs before the receiver's wall clock.
-    pub max_age_us: i64,
-    /// Furthest accepted timestamp, µs after the receiver's wall clock (clock skew).
-    pub max_future_us: i64,
+    /// Oldest accepted timestamp, before the receiver's wall clock.
+    pub max_age: Millis,
+    /// Furthest accepted timestamp, after the receiver's wall clock (clock skew).
+    pub max_future: Millis,
     /// Most a sequence number may run ahead of the last accepted one beyond the µs its
     /// timestamp advanced.
     pub max_seq_jump: u64,
@@ -54,8 +55,8 @@ pub struct RxConfig {
 impl Default for RxConfig {
     fn default() -> Self {
         Self {
-            max_age_us: 250_000,
-            max_future_us: 50_000,
+            max_age: Millis::new(250),
+            max_future: Millis::new(50),
             max_seq_jump: 1_000_000,
             mark_margin: 20,
         }
@@ -107,9 +108,9 @@ pub enum RxError {
     Packet(PacketError),
     /// The MAC does not verify.
     BadMac,
-    /// The timestamp is older than `max_age_us`.
+    /// The timestamp is older than `max_age`.
     Stale,
-    /// The timestamp is further ahead than `max_future_us`.
+    /// The timestamp is further ahead than `max_future`.
     Future,
     /// The sequence number was seen before or is older than the window.
     Replay(ReplayError),
@@ -334,10 +335,10 @@ impl Receiver {
         }
         let ts = p.timestamp_us();
         let age = wall_us.saturating_sub(ts);
-        if age > self.cfg.max_age_us {
+        if age > self.cfg.max_age.as_micros() {
             return Err(RxError::Stale);
         }
-        if age < -self.cfg.max_future_us {
+        if age < -self.cfg.max_future.as_micros() {
             return Err(RxError::Future);
         }
         let kind = p.kind();

@@ -140,7 +140,7 @@ impl Firmware {
             &config,
             format!(
                 "[wire]\nlisten = \"127.0.0.1:{port}\"\nallow = [\"127.0.0.1\"]\nkey_file = {:?}\n{wire_extra}\n\
-                 [telemetry]\naddress = \"{}\"\n\n[log]\nlevel = \"info\"\nstats_every_s = 1\n",
+                 [telemetry]\naddress = \"{}\"\n\n[log]\nlevel = \"info\"\nstats_every_ms = 1000\n",
                 key_file.to_str().unwrap(),
                 telem.local_addr().unwrap()
             ),

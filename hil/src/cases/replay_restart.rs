@@ -19,7 +19,7 @@ fn config(env: &Env, marks: &std::path::Path) -> Result<std::path::PathBuf, Stri
         "wire",
         &format!("replay_state_file = {:?}", marks.display().to_string()),
     );
-    let c = safety::config_with(&c, "log", "stats_every_s = 1");
+    let c = safety::config_with(&c, "log", "stats_every_ms = 1000");
     let p = env.logs.join("replay-restart.toml");
     std::fs::write(&p, c).map_err(|e| format!("write {}: {e}", p.display()))?;
     Ok(p)

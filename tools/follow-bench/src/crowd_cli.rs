@@ -69,7 +69,7 @@ pub fn prediction_rows(recs: &[Recording], cfg: &PlannerConfig) -> Vec<Predictio
                 &planner,
                 cfg.predict.history,
                 cfg.horizon,
-                cfg.dt as f64,
+                cfg.dt() as f64,
             ),
         })
         .collect()
@@ -82,10 +82,10 @@ pub fn prediction_markdown(rows: &[PredictionRow], cfg: &PlannerConfig) -> Strin
         s,
         "Literature protocol: 8 observed samples, 12 predicted, one recorded sample apart (0.4 s: 3.2 s observed, 4.8 s predicted; in ETH, whose true time base is 0.667 s per sample, 5.3 s and 8 s, counted in samples as the literature does), a window at every sample of every person. Planner protocol: {} observations at {} s (the planner's history), {} steps of {} s ({:.1} s). Published: Social GAN (Gupta et al., CVPR 2018) Table 1, \"Linear\" baseline.\n",
         cfg.predict.history,
-        cfg.dt,
+        cfg.dt(),
         cfg.horizon,
-        cfg.dt,
-        cfg.horizon as f32 * cfg.dt
+        cfg.dt(),
+        cfg.horizon as f32 * cfg.dt()
     );
     s.push_str("| scene | windows | CVM, last 2 observations (literature protocol) | planner's CVM, 8-sample end-point velocity (literature protocol) | published Linear | planner's CVM, its own 2.5 s horizon (windows) |\n|---|---|---|---|---|---|\n");
     for r in rows {

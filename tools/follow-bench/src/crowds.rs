@@ -387,12 +387,12 @@ struct PredictionProbe {
 impl PredictionProbe {
     fn new(cfg: &PlannerConfig) -> Self {
         let mut tracks = TrackTable::new();
-        tracks.set_max_unseen(cfg.predict.max_unseen_s);
+        tracks.set_max_unseen(cfg.predict.max_unseen_ms.as_secs_f32());
         Self {
             tracks,
             preds: Predictions::new(),
             cvm: ConstantVelocity::new(cfg.predict.velocity, cfg.predict.history),
-            dt: cfg.dt,
+            dt: cfg.dt(),
             steps: cfg.horizon,
         }
     }

@@ -203,10 +203,10 @@ struct Tracker {
 impl Tracker {
     fn new(cfg: PlannerConfig) -> Self {
         let mut tracks = TrackTable::new();
-        tracks.set_max_unseen(cfg.predict.max_unseen_s);
+        tracks.set_max_unseen(cfg.predict.max_unseen_ms.as_secs_f32());
         // The same track lifetimes as the planner's, so that the baselines keep an unseen
         // target as long as it does.
-        tracks.set_target_max_unseen(cfg.occlusion.target_max_unseen_s());
+        tracks.set_target_max_unseen(cfg.occlusion.target_max_unseen().as_secs_f32());
         Self {
             cfg,
             tracks,
@@ -223,13 +223,13 @@ impl Tracker {
         let robot = Vec2::new(i.robot.x, i.robot.y);
         self.tracks.update(i.time, i.people, robot, Some(TARGET_ID));
         let cvm = ConstantVelocity::new(self.cfg.predict.velocity, self.cfg.predict.history)
-            .with_max_extrapolation(self.cfg.occlusion.max_extrapolation_s)
+            .with_max_extrapolation(self.cfg.occlusion.max_extrapolation_ms.as_secs_f32())
             .with_smoothing(self.cfg.predict.smooth_position);
         self.preds.compute(
             &self.tracks,
             &cvm,
             i.time,
-            self.cfg.dt,
+            self.cfg.dt(),
             self.cfg.horizon,
             Some(TARGET_ID),
         );
@@ -424,9 +424,9 @@ impl Controller for KfFollower {
             return Command::ZERO;
         };
         let z = v2(self.tr.preds.path[t][0]);
-        self.kf.step(z, self.tr.cfg.dt as f64);
+        self.kf.step(z, self.tr.cfg.dt() as f64);
         let robot = V2::new(i.robot.x as f64, i.robot.y as f64);
-        let dt = self.tr.cfg.dt as f64;
+        let dt = self.tr.cfg.dt() as f64;
         let n = self.tr.cfg.horizon;
         for k in 1..=n {
             let g = if i.target_visible {

@@ -40,7 +40,7 @@ fn resume_command_sends_one_authenticated_resume() {
     // take longer than the default 250 ms age limit, which this test is not about (the
     // receiver's own tests are); a minute is the limit here, and the age is printed.
     let rx_cfg = RxConfig {
-        max_age_us: 60_000_000,
+        max_age: adap_rpf::Millis::new(60_000),
         ..RxConfig::default()
     };
     let mut rx = Receiver::new(Key::from_hex(KEY_HEX).unwrap(), allow, rx_cfg);
