@@ -539,3 +539,142 @@ fn telemetry_of_a_real_plan_fits_and_round_trips() {
     let p = Packet::new_checked(&buf[..n]).unwrap();
     assert_eq!(TelemetryMsg::parse(p.body()).unwrap(), t);
 }
+
+/// A mark store that counts its writes.
+#[derive(Default)]
+struct CountingStore {
+    writes: u32,
+}
+
+impl adap_rpf::wire::MarkStore for CountingStore {
+    fn save(&mut self, _: &adap_rpf::wire::SeqMarks) -> bool {
+        self.writes += 1;
+        true
+    }
+}
+
+#[test]
+fn replay_marks_are_written_between_cycles_never_between_an_arrival_and_its_cycle() {
+    // Default timing; tracks every 100 ms, 7 ms off the tick grid, for 10 s; the loop runs
+    // at each deadline and each arrival, as the binary does.
+    let p = FirmwareParams {
+        telemetry: Some(TELEM.parse().unwrap()),
+        ..Default::default()
+    };
+    let mut fw = Firmware::with_marks(
+        p,
+        key(),
+        allow(),
+        Instant::from_millis(0),
+        CountingStore::default(),
+        None,
+    );
+    let (mut robot, mut udp) = (SimRobot::default(), MemUdp::default());
+    let mut sender = Sender::new(key(), 1);
+    let mut buf = [0u8; MAX_DATAGRAM];
+    let mut exec = Scripted {
+        delay_us: 1_000,
+        result: None,
+    };
+    let mut next_arrival = 7i64;
+    let (mut arrivals, mut cycles_on_arrival) = (0, 0);
+    loop {
+        let now = fw.next_deadline().micros.min(next_arrival * 1000);
+        if now >= 10_000_000 {
+            break;
+        }
+        let arrival = now == next_arrival * 1000;
+        if arrival {
+            let mut m = TrackMsg::new(Pose2::new(0.0, 0.0, 0.0), Some(1));
+            m.tracks.push(WireTrack::new(1, 2.0, 0.0)).unwrap();
+            let n = sender.tracks(&m, WALL0 + now - 2000, &mut buf).unwrap();
+            assert!(udp.inject(&buf[..n], SRC.parse().unwrap()));
+            next_arrival += 100;
+            arrivals += 1;
+        }
+        let before = fw.mark_store().writes;
+        let ev = fw.tick(
+            Instant::from_micros(now),
+            WALL0 + now,
+            &mut robot,
+            &mut udp,
+            &mut exec,
+        );
+        let wrote = fw.mark_store().writes - before;
+        if arrival && arrivals > 1 {
+            assert_eq!(wrote, 0, "arrival {arrivals} waited for a mark write");
+        }
+        if ev.is_some_and(|e| e.plan.is_some()) && arrival {
+            cycles_on_arrival += 1;
+        }
+        if wrote > 0 && arrivals > 1 {
+            assert!(
+                !fw.scheduler().in_flight(),
+                "a write while a cycle is in flight"
+            );
+        }
+        // The stored mark is never below an accepted sequence number.
+        let (top, stored) = (
+            fw.receiver().marks().0[0],
+            fw.receiver().stored_marks().0[0],
+        );
+        if let Some(t) = top {
+            assert!(stored.unwrap().seq >= t.seq);
+        }
+    }
+    let c = fw.receiver().counters;
+    println!(
+        "{arrivals} datagrams, {cycles_on_arrival} cycles started on arrival, {} mark writes ({} ahead, off the datagram path)",
+        c.mark_writes, c.mark_refreshes
+    );
+    assert_eq!(c.tracks, arrivals);
+    assert!(cycles_on_arrival >= arrivals - 1);
+    // Margin 20, refreshed with fewer than 5 left: one write per 16 datagrams.
+    assert_eq!(c.mark_writes, 1 + (arrivals - 4) / 16);
+    assert_eq!(c.mark_refreshes, c.mark_writes - 1);
+}
+
+#[test]
+fn tracks_too_soon_after_a_cycle_start_the_next_one_when_the_minimum_interval_ends() {
+    // A 20 Hz sender, 3 ms off the tick grid: every other datagram comes before the 80 ms
+    // minimum interval has passed. The loop wakes when it ends (not at the next tick), so
+    // cycles start exactly 80 ms apart.
+    let mut p = fast();
+    p.timing = adap_rpf::control::TimingConfig::default();
+    let mut rig = Rig::new(p);
+    let mut exec = Scripted {
+        delay_us: 1_000,
+        result: None,
+    };
+    for _ in 0..50 {
+        rig.tick(&mut exec, true);
+    }
+    let mut next_arrival = 1_003i64;
+    let mut starts = Vec::new();
+    loop {
+        let now = rig.fw.next_deadline().micros.min(next_arrival * 1000);
+        if now >= 3_000_000 {
+            break;
+        }
+        if now == next_arrival * 1000 {
+            rig.ms = next_arrival;
+            rig.send_tracks(true);
+            next_arrival += 50;
+        }
+        let ev = rig.fw.tick(
+            Instant::from_micros(now),
+            WALL0 + now,
+            &mut rig.robot,
+            &mut rig.udp,
+            &mut exec,
+        );
+        if ev.is_some_and(|e| e.plan.is_some()) {
+            starts.push(now / 1000);
+        }
+    }
+    let gaps: Vec<i64> = starts.windows(2).map(|w| w[1] - w[0]).collect();
+    assert_eq!(starts[0], 1_003, "{starts:?}");
+    assert!(gaps.iter().all(|g| *g == 80), "{starts:?}");
+    assert_eq!(starts.len(), 25, "{starts:?}");
+    assert_eq!(rig.fw.gate().overruns, 0);
+}

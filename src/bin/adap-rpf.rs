@@ -525,7 +525,7 @@ fn run_loop(mut fw: Firmware<Option<FileMarkStore>>, mut can: impl CanBus, mut c
             let k = fw.counters;
             let r = fw.receiver().counters;
             log::info!(
-                "stats: ticks {} wake-ups {} plans {} planned releases {} overruns {} skipped ticks {} late releases {} worst wake-up {} us; tracks {} maps {} resumes {} rejected {}; control {}; faults {:#06x} latched {:#06x}; log lines dropped {} rate-limited {}",
+                "stats: ticks {} wake-ups {} plans {} planned releases {} overruns {} skipped ticks {} late releases {} worst wake-up {} us; tracks {} maps {} resumes {} rejected {} mark writes {} (ahead {}); udp errors recv {} send {} poll {}; control {}; faults {:#06x} latched {:#06x}; log lines dropped {} rate-limited {}",
                 k.ticks,
                 k.wakeups,
                 k.plans,
@@ -538,6 +538,11 @@ fn run_loop(mut fw: Firmware<Option<FileMarkStore>>, mut can: impl CanBus, mut c
                 r.maps,
                 r.resumes,
                 r.rejected(),
+                r.mark_writes,
+                r.mark_refreshes,
+                c.udp.recv_errors,
+                c.udp.send_errors,
+                c.udp.poll_errors,
                 fw.driver().state().name(),
                 fw.watchdog().faults(),
                 fw.watchdog().latched(),

@@ -376,10 +376,16 @@ impl<S: MarkStore> Firmware<S> {
         }
     }
 
-    /// When the loop must run next (the next I/O tick or a release instant); it also runs
-    /// when a datagram arrives, while [`Firmware::wants_datagrams`].
+    /// When the loop must run next: the next I/O tick, a release instant, or, when tracks
+    /// came too soon after the last cycle to start one, the end of the minimum interval (the
+    /// cycle then starts at that instant, not at the next tick). It also runs when a
+    /// datagram arrives, while [`Firmware::wants_datagrams`].
     pub fn next_deadline(&self) -> Instant {
-        self.sched.next_deadline()
+        let d = self.sched.next_deadline();
+        match self.sched.next_fresh_start() {
+            Some(t) if self.unplanned_tracks && t < d => t,
+            _ => d,
+        }
     }
 
     /// False once this I/O period's datagram budget is used up: until the next tick, the
@@ -649,6 +655,13 @@ impl<S: MarkStore> Firmware<S> {
             if let Some(to) = self.p.telemetry {
                 self.send_telemetry(c, s, to, wall_us, udp);
             }
+        }
+        // Replay marks are written ahead here, with no cycle between its start and its
+        // release: a datagram then never waits for the store (an fsync of 1–8 ms on the
+        // robot's disk) before the cycle it starts reaches the planner.
+        if !self.sched.in_flight() && self.rx.marks_due() && !self.rx.refresh_marks(&mut self.marks)
+        {
+            log::warn!("replay marks: writing ahead failed; the next datagram above the stored mark writes it (or is refused)");
         }
         Some(ev)
     }

@@ -140,6 +140,11 @@ impl Scheduler {
         self.skipped
     }
 
+    /// True while a cycle has started and its release has not come yet.
+    pub fn in_flight(&self) -> bool {
+        self.pending.is_some()
+    }
+
     /// Deadline of tick `n`.
     pub fn deadline(&self, n: u64) -> Instant {
         self.t0
@@ -154,6 +159,16 @@ impl Scheduler {
             Some((_, at)) if at < tick => at,
             _ => tick,
         }
+    }
+
+    /// When fresh tracks that arrive (or wait) now may start a cycle: the end of the minimum
+    /// interval after the last cycle they started; `None` while a cycle is in flight (its
+    /// release is a deadline already) or before the first.
+    pub fn next_fresh_start(&self) -> Option<Instant> {
+        if self.pending.is_some() {
+            return None;
+        }
+        self.last_fresh.map(|t| t.add_micros(self.min_interval_us))
     }
 
     /// The release instant of the cycle in flight, if it is `c`.

@@ -16,6 +16,8 @@ pub struct UdpTransport {
     pub recv_errors: u32,
     /// Send errors.
     pub send_errors: u32,
+    /// `ppoll` failures other than a signal (each wait then sleeps to its deadline).
+    pub poll_errors: u32,
 }
 
 impl UdpTransport {
@@ -27,6 +29,7 @@ impl UdpTransport {
             sock,
             recv_errors: 0,
             send_errors: 0,
+            poll_errors: 0,
         })
     }
 
@@ -37,16 +40,47 @@ impl UdpTransport {
 
     /// Waits until a datagram can be read or `until` (on `clock`) has come, whichever is
     /// first (`ppoll`, nanosecond timeout; at once when `until` has passed). True when a
-    /// datagram is waiting. A signal or a poll error ends the wait early (the loop then
-    /// simply runs early and waits again).
-    pub fn wait_readable(&self, clock: &MonoClock, until: Instant) -> bool {
+    /// datagram is waiting. A signal restarts the wait for the time left; any other poll
+    /// error is counted and logged (rate-limited) and the wait becomes a plain sleep to
+    /// `until`, so a failing `ppoll` can never turn the loop into a busy spin.
+    pub fn wait_readable(&mut self, clock: &MonoClock, until: Instant) -> bool {
+        let fd = self.sock.as_fd();
+        wait_with(clock, until, &mut self.poll_errors, |timeout| {
+            let mut fds = [PollFd::new(fd, PollFlags::POLLIN)];
+            ppoll(&mut fds, Some(timeout), None)
+        })
+    }
+}
+
+/// [`UdpTransport::wait_readable`]'s rule around one `poll` call (tests give it a failing
+/// one).
+fn wait_with(
+    clock: &MonoClock,
+    until: Instant,
+    errors: &mut u32,
+    mut poll: impl FnMut(TimeSpec) -> nix::Result<i32>,
+) -> bool {
+    loop {
         let left_us = until.micros.saturating_sub(clock.now().micros);
         if left_us <= 0 {
             return false;
         }
         let timeout = TimeSpec::new(left_us / 1_000_000, (left_us % 1_000_000) * 1000);
-        let mut fds = [PollFd::new(self.sock.as_fd(), PollFlags::POLLIN)];
-        matches!(ppoll(&mut fds, Some(timeout), None), Ok(n) if n > 0)
+        match poll(timeout) {
+            Ok(n) => return n > 0,
+            Err(nix::errno::Errno::EINTR) => continue,
+            Err(e) => {
+                *errors = errors.saturating_add(1);
+                if *errors <= 10 || *errors % 1000 == 0 {
+                    log::warn!(
+                        "udp: ppoll failed ({} so far): {e}; sleeping to the deadline",
+                        *errors
+                    );
+                }
+                clock.sleep_until(until);
+                return false;
+            }
+        }
     }
 }
 
@@ -83,5 +117,43 @@ impl Datagrams for UdpTransport {
                 false
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failing_poll_sleeps_to_the_deadline_instead_of_spinning() {
+        let clock = MonoClock::new();
+        let until = clock.now().add_micros(30_000);
+        let (mut errors, mut calls) = (0, 0);
+        let ready = wait_with(&clock, until, &mut errors, |_| {
+            calls += 1;
+            Err(nix::errno::Errno::ENOMEM)
+        });
+        assert!(!ready);
+        assert!(clock.now() >= until, "returned before the deadline");
+        assert_eq!((errors, calls), (1, 1));
+    }
+
+    #[test]
+    fn a_signal_restarts_the_wait_and_a_ready_socket_ends_it() {
+        let clock = MonoClock::new();
+        let until = clock.now().add_micros(1_000_000);
+        let (mut errors, mut calls) = (0, 0);
+        let ready = wait_with(&clock, until, &mut errors, |t| {
+            calls += 1;
+            assert!(t.tv_sec() == 0 || t.tv_sec() == 1);
+            if calls < 3 {
+                Err(nix::errno::Errno::EINTR)
+            } else {
+                Ok(1)
+            }
+        });
+        assert!(ready);
+        assert_eq!((errors, calls), (0, 3));
+        assert!(clock.now() < until);
     }
 }

@@ -11,7 +11,9 @@
 //! [`MarkStore`] (a file, on the robot). The stored value is reserved ahead by
 //! [`RxConfig::mark_margin`]: it is written before a datagram above the stored value is
 //! accepted, so a crash can never leave it below an accepted number. After a restart, every
-//! number at or below it is refused, whatever the clock says.
+//! number at or below it is refused, whatever the clock says. The loop writes it ahead
+//! ([`Receiver::refresh_marks`]) between cycles, once three quarters of the reserved
+//! headroom are used, so that in steady state no datagram waits for the store.
 //!
 //! Forward jumps are bounded: a sequence number may run ahead of the last accepted one by at
 //! most the microseconds its timestamp advanced plus [`RxConfig::max_seq_jump`]. Senders that
@@ -178,8 +180,13 @@ pub struct RxCounters {
     pub bad_body: u32,
     /// Dropped: the high-water mark could not be stored.
     pub mark_store: u32,
-    /// High-water mark writes.
+    /// High-water mark writes (both kinds below).
     pub mark_writes: u32,
+    /// Of those, the writes done ahead by [`Receiver::refresh_marks`], off the datagram path.
+    pub mark_refreshes: u32,
+    /// [`Receiver::refresh_marks`] calls whose write failed (the datagram path then writes
+    /// before it accepts above the stored mark, and refuses the datagram if that fails too).
+    pub mark_refresh_failures: u32,
 }
 
 impl RxCounters {
@@ -244,6 +251,8 @@ pub struct Receiver {
     stored: SeqMarks,
     /// The marks restored at start-up: nothing at or below them is accepted.
     floor: SeqMarks,
+    /// The last refresh failed and nothing was accepted since (no retry at every tick).
+    refresh_failed: bool,
     tracks: TrackMsg,
     map: Option<MapMsg>,
     resume: Option<ResumeMsg>,
@@ -263,6 +272,7 @@ impl Receiver {
             top: [None; ACCEPTED_KINDS],
             stored: SeqMarks::default(),
             floor: SeqMarks::default(),
+            refresh_failed: false,
             tracks: TrackMsg::default(),
             map: None,
             resume: None,
@@ -372,6 +382,7 @@ impl Receiver {
             self.counters.mark_writes = self.counters.mark_writes.saturating_add(1);
         }
         self.windows[w].accept(seq).map_err(RxError::Replay)?;
+        self.refresh_failed = false;
         self.last_ts[w] = Some(ts);
         if self.top[w].is_none_or(|t| seq > t.seq) {
             self.top[w] = Some(SeqMark {
@@ -385,6 +396,62 @@ impl Receiver {
             timestamp_us: ts,
             age_us: age,
         })
+    }
+
+    /// True when some kind's accepted numbers have used up three quarters of the headroom
+    /// its stored mark reserves (less than `mark_margin / 4`, at least one number, left):
+    /// [`Receiver::refresh_marks`] should write a new mark ahead now, at a moment the loop
+    /// chooses (no planning cycle in flight), so that no datagram waits for the store.
+    pub fn marks_due(&self) -> bool {
+        (0..ACCEPTED_KINDS).any(|w| self.refresh_due(w))
+    }
+
+    fn refresh_due(&self, w: usize) -> bool {
+        let (Some(top), Some(stored)) = (self.top[w], self.stored.0[w]) else {
+            return false;
+        };
+        let fresh = self.floor.0[w].is_none_or(|f| top.seq > f.seq);
+        !self.refresh_failed
+            && fresh
+            && stored.seq.saturating_sub(top.seq) < (self.cfg.mark_margin / 4).max(1)
+    }
+
+    /// Writes the marks ahead for every kind [`Receiver::marks_due`] names: the highest
+    /// accepted number plus `mark_margin`, as the datagram path would, but before a
+    /// datagram needs it. True when nothing was due or the write succeeded; on a failed
+    /// write nothing changes (counted), no refresh is due again until the next datagram is
+    /// accepted, and the datagram path still guards the invariant (the stored mark is never
+    /// below an accepted number).
+    pub fn refresh_marks(&mut self, store: &mut impl MarkStore) -> bool {
+        let mut next = self.stored;
+        let mut any = false;
+        for w in 0..ACCEPTED_KINDS {
+            if let (true, Some(top)) = (self.refresh_due(w), self.top[w]) {
+                next.0[w] = Some(SeqMark {
+                    seq: top.seq.saturating_add(self.cfg.mark_margin),
+                    timestamp_us: top.timestamp_us,
+                });
+                any = true;
+            }
+        }
+        if !any {
+            return true;
+        }
+        if !store.save(&next) {
+            self.counters.mark_refresh_failures =
+                self.counters.mark_refresh_failures.saturating_add(1);
+            self.refresh_failed = true;
+            return false;
+        }
+        self.stored = next;
+        self.counters.mark_writes = self.counters.mark_writes.saturating_add(1);
+        self.counters.mark_refreshes = self.counters.mark_refreshes.saturating_add(1);
+        true
+    }
+
+    /// What the store holds (the marks written ahead).
+    pub fn stored_marks(&self) -> SeqMarks {
+        self.stored
     }
 
     /// The last accepted tracks message.
@@ -529,6 +596,79 @@ mod tests {
             let _ = self.saved.push(*m);
             true
         }
+    }
+
+    #[test]
+    fn marks_refreshed_between_datagrams_keep_the_datagram_path_free_of_writes() {
+        let src = SRC.parse().unwrap();
+        let mut st = Recording::default();
+        let mut r = rx();
+        let mut b = [0u8; MAX_DATAGRAM];
+        for k in 0..200u64 {
+            let ts = WALL + k as i64 * 100_000;
+            let n = tracks_dgram(&key(), 1000 + k, ts, &mut b);
+            let writes = st.saved.len();
+            assert!(r.receive_with(src, &b[..n], ts, &mut st).is_ok());
+            if k > 0 {
+                // Only the very first datagram, with nothing stored yet, waits for a write.
+                assert_eq!(st.saved.len(), writes, "datagram {k} waited for the store");
+            }
+            // The invariant: never an accepted number above the stored mark.
+            let stored = r.stored_marks().0[0].unwrap().seq;
+            assert!(stored >= 1000 + k);
+            // The loop's idle moment: refresh when due.
+            let due = r.marks_due();
+            assert_eq!(due, stored - (1000 + k) < 5, "margin 20: due below 5 left");
+            assert!(r.refresh_marks(&mut st));
+            if due {
+                assert_eq!(r.stored_marks().0[0].unwrap().seq, 1000 + k + 20);
+            }
+        }
+        // One write per 16 datagrams (margin 20, refreshed with 4 left), none on the path.
+        assert_eq!(r.counters.mark_writes, 1 + 12);
+        assert_eq!(r.counters.mark_refreshes, 12);
+        // A failed refresh changes nothing; the datagram path still writes (and refuses
+        // when that fails too).
+        let before = r.stored_marks();
+        st.fail = true;
+        let mut k = 200u64;
+        while !r.marks_due() {
+            let ts = WALL + k as i64 * 100_000;
+            let n = tracks_dgram(&key(), 1000 + k, ts, &mut b);
+            assert!(r.receive_with(src, &b[..n], ts, &mut st).is_ok());
+            k += 1;
+        }
+        assert!(!r.refresh_marks(&mut st));
+        assert_eq!(r.stored_marks(), before);
+        assert_eq!(r.counters.mark_refresh_failures, 1);
+        // Not retried at every tick: due again only after the next accepted datagram.
+        assert!(!r.marks_due());
+        assert!(r.refresh_marks(&mut st));
+        assert_eq!(r.counters.mark_refresh_failures, 1);
+        let top = before.0[0].unwrap().seq;
+        let ts = WALL + (top - 1000 + 1) as i64 * 100_000;
+        let n = tracks_dgram(&key(), top + 1, ts, &mut b);
+        assert_eq!(
+            r.receive_with(src, &b[..n], ts, &mut st),
+            Err(RxError::MarkStore)
+        );
+        st.fail = false;
+        assert!(r.receive_with(src, &b[..n], ts, &mut st).is_ok());
+        assert_eq!(r.stored_marks().0[0].unwrap().seq, top + 1 + 20);
+    }
+
+    #[test]
+    fn restored_marks_are_not_rewritten_until_something_is_accepted() {
+        let mut r = rx();
+        let m = SeqMark {
+            seq: 5000,
+            timestamp_us: WALL,
+        };
+        r.restore_marks(&SeqMarks([Some(m), None, None]));
+        assert!(!r.marks_due());
+        let mut st = Recording::default();
+        assert!(r.refresh_marks(&mut st));
+        assert!(st.saved.is_empty());
     }
 
     #[test]
