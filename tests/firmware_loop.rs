@@ -170,7 +170,7 @@ fn planned_command_is_released_exactly_at_the_offset() {
         }
     }
     assert_eq!(changes, 20);
-    assert_eq!(rig.fw.gate().overruns, 0);
+    assert_eq!(rig.fw.gate().overruns(), 0);
     assert_eq!(rig.fw.watchdog().reaction(), Reaction::None);
     assert!(rig.fw.healthy());
 }
@@ -237,8 +237,8 @@ fn a_cycle_starts_when_tracks_arrive_and_its_command_goes_out_at_the_offset() {
     }
     assert_eq!(latencies.len(), 10, "{latencies:?}");
     assert!(latencies.iter().all(|l| *l == 5_000), "{latencies:?}");
-    assert_eq!(rig.fw.gate().overruns, 0);
-    assert!(rig.fw.counters.wakeups >= 20);
+    assert_eq!(rig.fw.gate().overruns(), 0);
+    assert!(rig.fw.counters().wakeups >= 20);
 }
 
 #[test]
@@ -258,12 +258,12 @@ fn late_plan_releases_fallback_and_counts_overruns() {
         delay_us: 70_000,
         result: None,
     };
-    let releases_before = rig.fw.counters.planned_releases;
+    let releases_before = rig.fw.counters().planned_releases;
     for _ in 0..10 {
         rig.tick(&mut slow, true);
     }
-    assert_eq!(rig.fw.counters.planned_releases, releases_before);
-    assert_eq!(rig.fw.gate().overruns, 2);
+    assert_eq!(rig.fw.counters().planned_releases, releases_before);
+    assert_eq!(rig.fw.gate().overruns(), 2);
     assert!(rig.fw.watchdog().has(Fault::PlannerOverrun));
     assert_eq!(rig.fw.watchdog().reaction(), Reaction::Fallback);
     assert!(rig.robot.velocity.0 < cruising, "fallback decelerates");
@@ -293,19 +293,20 @@ fn a_release_reached_late_releases_the_fallback_and_counts_it() {
     // Cycle 10 started at 1000 ms (tick 50), its release is due at 1060 ms. Wake next at
     // 1100 ms instead of 1020: ticks 51..54 are skipped, the release is 40 ms late (more
     // than an I/O period).
-    let planned = rig.fw.counters.planned_releases;
+    let planned = rig.fw.counters().planned_releases;
     rig.ms += 80;
     let ev = rig.tick(&mut ok, true);
     assert_eq!(
         (ev.skipped, ev.release, ev.release_late),
         (4, Some(10), true)
     );
-    assert_eq!(rig.fw.counters.late_releases, 1);
+    assert_eq!(rig.fw.counters().late_releases, 1);
     assert_eq!(
-        rig.fw.counters.planned_releases, planned,
+        rig.fw.counters().planned_releases,
+        planned,
         "the fallback, not the old plan"
     );
-    assert_eq!(rig.fw.gate().overruns, 1);
+    assert_eq!(rig.fw.gate().overruns(), 1);
     assert!(rig.fw.watchdog().has(Fault::PlannerOverrun));
 }
 
@@ -354,7 +355,7 @@ fn real_planner_follows_and_track_silence_stops_the_robot() {
     }
     assert!(resampled >= 3, "{resampled} re-selecting cycles");
     assert_eq!(rig.fw.driver().state(), ControlState::InControl);
-    assert!(rig.fw.counters.planned_releases >= 19);
+    assert!(rig.fw.counters().planned_releases >= 19);
     assert!(rig.robot.commands >= 100);
     // Telemetry went out at each release and decodes under the key.
     assert!(rig.udp.sent >= 19);
@@ -402,7 +403,7 @@ fn forged_replayed_and_foreign_datagrams_are_dropped() {
         .inject(&rig.buf[..n], "10.6.6.6:5000".parse().unwrap()); // foreign source
     rig.udp.inject(&[0xff; 7], SRC.parse().unwrap()); // garbage
     rig.tick(&mut exec, false);
-    let c = rig.fw.receiver().counters;
+    let c = *rig.fw.receiver().counters();
     assert_eq!((c.bad_mac, c.replayed, c.source, c.malformed), (1, 1, 1, 1));
     assert_eq!(c.tracks, 2);
 }
@@ -421,7 +422,7 @@ fn udp_drain_is_bounded_per_tick() {
     }
     rig.tick(&mut exec, false);
     assert_eq!(rig.udp.inbox.len(), 6);
-    assert_eq!(rig.fw.counters.udp_bound_hits, 1);
+    assert_eq!(rig.fw.counters().udp_bound_hits, 1);
 }
 
 #[test]
@@ -463,7 +464,7 @@ fn robot_faults_zero_the_command() {
     for _ in 0..60 {
         rig.tick(&mut exec, true);
     }
-    assert_eq!(rig.fw.receiver().counters.resumes, 1);
+    assert_eq!(rig.fw.receiver().counters().resumes, 1);
     assert_eq!(rig.fw.watchdog().latched(), 0);
     assert!(rig.robot.velocity.0 > 0.5);
     // Dead bus: no feedback for 200 ms → stop.
@@ -501,9 +502,9 @@ fn telemetry_of_a_real_plan_fits_and_round_trips() {
     let mut planner = Planner::new(PlannerConfig::default()).unwrap();
     let mut req = PlanRequest::new();
     req.target_id = Some(1);
-    req.n_people = MAX_PEOPLE;
-    for (i, p) in req.people.iter_mut().enumerate() {
-        *p = adap_rpf::PersonObs::new(i as u32, 1.0 + i as f32 * 0.3, (i % 5) as f32 - 2.0);
+    for i in 0..MAX_PEOPLE {
+        let p = adap_rpf::PersonObs::new(i as u32, 1.0 + i as f32 * 0.3, (i % 5) as f32 - 2.0);
+        req.people.push(p).unwrap();
     }
     let out = planner.update(&req.observation());
     let mut t = TelemetryMsg::default();
@@ -622,7 +623,7 @@ fn replay_marks_are_written_between_cycles_never_between_an_arrival_and_its_cycl
             assert!(stored.unwrap().seq >= t.seq);
         }
     }
-    let c = fw.receiver().counters;
+    let c = *fw.receiver().counters();
     println!(
         "{arrivals} datagrams, {cycles_on_arrival} cycles started on arrival, {} mark writes ({} ahead, off the datagram path)",
         c.mark_writes, c.mark_refreshes
@@ -676,5 +677,5 @@ fn tracks_too_soon_after_a_cycle_start_the_next_one_when_the_minimum_interval_en
     assert_eq!(starts[0], 1_003, "{starts:?}");
     assert!(gaps.iter().all(|g| *g == 80), "{starts:?}");
     assert_eq!(starts.len(), 25, "{starts:?}");
-    assert_eq!(rig.fw.gate().overruns, 0);
+    assert_eq!(rig.fw.gate().overruns(), 0);
 }

@@ -84,9 +84,13 @@ fn no_allocation_in_firmware_loop() {
     run(0, 100); // warm-up: start-up may allocate (logger, first-time paths)
     let ((), allocs, _) = counted(|| run(100, 5000));
     assert_eq!(allocs, 0, "heap allocations in 5000 loop ticks");
-    assert!(fw.counters.planned_releases >= 1000, "{:?}", fw.counters);
-    assert!(fw.counters.telemetry_sent >= 1000);
-    assert!(fw.receiver().counters.replayed >= 100);
+    assert!(
+        fw.counters().planned_releases >= 1000,
+        "{:?}",
+        fw.counters()
+    );
+    assert!(fw.counters().telemetry_sent >= 1000);
+    assert!(fw.receiver().counters().replayed >= 100);
     assert!(fw.driver().in_control());
     assert!(
         robot.velocity.0 > 0.1,
@@ -166,12 +170,12 @@ fn no_allocation_in_the_os_loop_with_udp_and_planner_thread() {
     // leave a quarter for a loaded machine (late ticks, overrun cycles); the figures:
     println!(
         "OS loop: telemetry {} planned releases {} tracks {} ({:?})",
-        fw.counters.telemetry_sent,
-        fw.counters.planned_releases,
-        fw.receiver().counters.tracks,
-        fw.counters
+        fw.counters().telemetry_sent,
+        fw.counters().planned_releases,
+        fw.receiver().counters().tracks,
+        fw.counters()
     );
-    assert!(fw.counters.telemetry_sent >= 150, "{:?}", fw.counters);
-    assert!(fw.counters.planned_releases >= 50, "{:?}", fw.counters);
-    assert!(fw.receiver().counters.tracks >= 150);
+    assert!(fw.counters().telemetry_sent >= 150, "{:?}", fw.counters());
+    assert!(fw.counters().planned_releases >= 50, "{:?}", fw.counters());
+    assert!(fw.receiver().counters().tracks >= 150);
 }

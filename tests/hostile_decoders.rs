@@ -154,8 +154,8 @@ fn an_authentic_datagram_with_a_non_finite_body_changes_nothing() {
             assert_eq!(rx.tracks(), &m, "the last good message is kept");
         }
     }
-    assert_eq!(rx.counters.bad_body, 33);
-    assert_eq!(rx.counters.tracks, 1);
+    assert_eq!(rx.counters().bad_body, 33);
+    assert_eq!(rx.counters().tracks, 1);
     // The same for a map datagram: no map is kept at all.
     let mm = MapMsg::from_map(&LocalMap::empty(0.0, 0.0, 0.0625));
     let n = mm.emit(&mut body).unwrap();
@@ -192,7 +192,7 @@ fn can_decoders_take_any_id_and_length_byte() {
         }
     }
     assert!(decoded > 0);
-    let c = d.counters;
+    let c = *d.counters();
     assert_eq!(c.frames + c.unknown + c.short, (0x802 * 16) as u32);
     // Odometry extremes: counter wrap and jumps are re-based, never a non-finite pose.
     let mut d = Driver::new(DriveConfig::default());
@@ -208,7 +208,7 @@ fn can_decoders_take_any_id_and_length_byte() {
             &CanFrame::new(0x311, b),
         )
         .unwrap();
-        assert!(d.odometer.pose().unwrap().is_finite());
+        assert!(d.odometer().pose().unwrap().is_finite());
     }
-    assert!(d.odometer.resets >= 2);
+    assert!(d.odometer().resets() >= 2);
 }

@@ -262,7 +262,7 @@ fn error_frame_storm_is_counted_and_a_destructive_one_stops_the_robot() {
         "{zero_after_ms:?}"
     );
     assert_eq!(r.bus.robot.velocity.0, 0.0, "the robot obeyed the stop");
-    assert_eq!(r.fw.counters.ticks, 200, "the loop kept its ticks");
+    assert_eq!(r.fw.counters().ticks, 200, "the loop kept its ticks");
     // The storm ends: feedback returns, the robot drives again (ramping from zero).
     r.bus.destructive = false;
     r.run(1000);
@@ -283,9 +283,11 @@ fn bus_off_is_counted_and_the_robot_is_stopped() {
     }
     println!(
         "bus-off: {} sends failed, counted {}, zero command after {:?} ms",
-        r.bus.failed, r.fw.counters.can_send_failures, zero_after_ms
+        r.bus.failed,
+        r.fw.counters().can_send_failures,
+        zero_after_ms
     );
-    assert_eq!(r.fw.counters.can_send_failures as u64, r.bus.failed);
+    assert_eq!(r.fw.counters().can_send_failures as u64, r.bus.failed);
     assert!(r.bus.failed >= 50);
     assert!(r.fw.watchdog().has(Fault::FeedbackTimeout));
     // Feedback timeout 200 ms, then the stop deceleration 2 m/s² from ~1.2 m/s: ≤ 0.9 s.
@@ -325,7 +327,7 @@ fn bus_off_is_counted_and_the_robot_is_stopped() {
 #[test]
 fn frames_with_a_wrong_length_are_counted_and_change_nothing() {
     let mut r = Rig::cruising();
-    let short_before = r.fw.driver().counters.short;
+    let short_before = r.fw.driver().counters().short;
     // Every known id with every length shorter than its layout, carrying the worst values
     // (e-stop, RC mode, huge velocities, odometry jumps) in the bytes that are present.
     let layouts: [(u16, usize); 8] = [
@@ -352,7 +354,7 @@ fn frames_with_a_wrong_length_are_counted_and_change_nothing() {
         r.tick();
         r.run(100);
     }
-    let short = r.fw.driver().counters.short - short_before;
+    let short = r.fw.driver().counters().short - short_before;
     println!("wrong length: {injected} injected, {short} counted as too short");
     assert_eq!(short as u64, injected);
     assert_eq!(r.fw.driver().state(), ControlState::InControl);
@@ -370,7 +372,7 @@ fn unknown_ids_are_counted_and_change_nothing() {
                 | 0x261..=0x264 | 0x311 | 0x361 | 0x362
         )
     };
-    let before = r.fw.driver().counters.unknown;
+    let before = r.fw.driver().counters().unknown;
     let mut injected = 0u64;
     let mut id = 0u16;
     while id < 0x800 {
@@ -387,7 +389,7 @@ fn unknown_ids_are_counted_and_change_nothing() {
         }
         r.tick();
     }
-    let unknown = r.fw.driver().counters.unknown - before;
+    let unknown = r.fw.driver().counters().unknown - before;
     println!("unknown ids: {injected} injected, {unknown} counted");
     assert_eq!(unknown as u64, injected);
     assert_eq!(r.fw.driver().state(), ControlState::InControl);
@@ -398,7 +400,7 @@ fn unknown_ids_are_counted_and_change_nothing() {
 fn feedback_storm_is_drained_within_the_bound_and_stays_safe() {
     let mut r = Rig::cruising();
     let bound = r.p.max_frames_per_tick as u64;
-    let hits_before = r.fw.counters.can_bound_hits;
+    let hits_before = r.fw.counters().can_bound_hits;
     // 1 s of 2000 feedback frames per tick (a babbling node at ~100 000 frames/s).
     let storm = [
         CanFrame::new(id::MOTION_STATE, [0x7F, 0xFF, 0x80, 0x00, 0, 0, 0, 0]),
@@ -418,7 +420,7 @@ fn feedback_storm_is_drained_within_the_bound_and_stays_safe() {
         // overflow (the robot's own frames are lost in it too).
         r.bus.extra.clear();
     }
-    let hits = r.fw.counters.can_bound_hits - hits_before;
+    let hits = r.fw.counters().can_bound_hits - hits_before;
     println!(
         "feedback storm: 100000 frames offered, at most {max_per_tick} read per tick (bound {bound}), bound hit on {hits} ticks, state {:?}, reaction {:?}",
         r.fw.driver().state(),
@@ -426,7 +428,7 @@ fn feedback_storm_is_drained_within_the_bound_and_stays_safe() {
     );
     assert_eq!(max_per_tick, bound);
     assert_eq!(hits, 50);
-    assert_eq!(r.fw.counters.ticks, 150);
+    assert_eq!(r.fw.counters().ticks, 150);
     // An e-stop storm: every frame says e-stop; zero at once.
     for _ in 0..5 {
         for _ in 0..500 {

@@ -94,8 +94,8 @@ fn tracks_to_release_latency_of_the_in_process_loop() {
         q(0.99),
         q(1.0),
         lat.len(),
-        fw.counters.wakeups,
-        fw.gate().overruns,
+        fw.counters().wakeups,
+        fw.gate().overruns(),
         if q(0.99) <= 15.0 { "met" } else { "NOT met" }
     );
     // The start of a cycle is the instant the loop woke, which can precede the datagram's
@@ -105,9 +105,9 @@ fn tracks_to_release_latency_of_the_in_process_loop() {
     assert!(q(0.5) <= offset_ms + 25.0, "{lat:?}");
     assert!(q(1.0) <= 500.0, "{lat:?}");
     assert!(
-        fw.counters.wakeups >= 30,
+        fw.counters().wakeups >= 30,
         "the loop woke on arrivals: {:?}",
-        fw.counters
+        fw.counters()
     );
     assert!(robot.velocity.0 > 0.05, "following: {:?}", robot.velocity);
 }

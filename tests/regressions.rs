@@ -73,6 +73,6 @@ fn an_oversized_datagram_is_refused_by_length_not_by_mac() {
         &mut NoPlan,
     )
     .unwrap();
-    let c = fw.receiver().counters;
+    let c = *fw.receiver().counters();
     assert_eq!((c.malformed, c.bad_mac), (1, 0), "{c:?}");
 }

@@ -120,7 +120,7 @@ fn python_vectors_are_byte_identical_and_accepted() {
     }
     assert_eq!(rx.tracks().tracks.len(), MAX_PEOPLE);
     assert_eq!(rx.map().unwrap().bits[0], 1);
-    assert_eq!(rx.counters.resumes, 1);
+    assert_eq!(rx.counters().resumes, 1);
     assert_eq!(
         rx.take_resume().unwrap().operator.as_str(),
         "operator \u{e9}"

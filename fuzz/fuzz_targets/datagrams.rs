@@ -101,7 +101,7 @@ fuzz_target!(|input: Vec<Dgram>| {
             }
         }
     }
-    let c = rx.counters;
+    let c = *rx.counters();
     assert_eq!(
         (c.tracks + c.maps + c.rejected()) as usize,
         input.len().min(64),

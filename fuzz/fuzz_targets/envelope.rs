@@ -23,5 +23,5 @@ fuzz_target!(|data: &[u8]| {
     let src = "127.0.0.1".parse().unwrap();
     // The fuzzer cannot know the key: any acceptance is a MAC bypass.
     assert!(rx.receive(src, data, WALL).is_err());
-    assert_eq!(rx.counters.rejected(), 1);
+    assert_eq!(rx.counters().rejected(), 1);
 });

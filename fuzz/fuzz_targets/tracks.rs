@@ -20,10 +20,10 @@ fuzz_target!(|data: &[u8]| {
             assert!((0.0..=1.0).contains(&c));
         }
     }
-    let mut out = [PersonObs::new(0, 0.0, 0.0); MAX_PEOPLE];
+    let mut out = heapless::Vec::<PersonObs, MAX_PEOPLE>::new();
     let n = m.people(0.5, &mut out);
-    assert!(n <= m.tracks.len());
-    assert!(out[..n].iter().all(|p| p.x.is_finite() && p.y.is_finite()));
+    assert!(n <= m.tracks.len() && n == out.len());
+    assert!(out.iter().all(|p| p.x.is_finite() && p.y.is_finite()));
     let _ = m.target();
     let mut buf = [0u8; 2048];
     let len = m.emit(&mut buf).expect("an accepted message re-encodes");

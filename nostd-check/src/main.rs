@@ -116,5 +116,5 @@ fn firmware_loop() -> bool {
             return false;
         }
     }
-    fw.counters.planned_releases >= 80 && fw.driver().in_control() && robot.velocity.0 > 0.1
+    fw.counters().planned_releases >= 80 && fw.driver().in_control() && robot.velocity.0 > 0.1
 }

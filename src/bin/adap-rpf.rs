@@ -522,15 +522,15 @@ fn run_loop(mut fw: Firmware<Option<FileMarkStore>>, mut can: impl CanBus, mut c
         }
         if stats_us > 0 && now >= next_stats {
             next_stats = next_stats.add_micros(stats_us);
-            let k = fw.counters;
-            let r = fw.receiver().counters;
+            let k = *fw.counters();
+            let r = *fw.receiver().counters();
             log::info!(
                 "stats: ticks {} wake-ups {} plans {} planned releases {} overruns {} skipped ticks {} late releases {} worst wake-up {} us; tracks {} maps {} resumes {} rejected {} mark writes {} (ahead {}); udp errors recv {} send {} poll {}; control {}; faults {:#06x} latched {:#06x}; log lines dropped {} rate-limited {}",
                 k.ticks,
                 k.wakeups,
                 k.plans,
                 k.planned_releases,
-                fw.gate().overruns,
+                fw.gate().overruns(),
                 fw.scheduler().skipped(),
                 k.late_releases,
                 k.max_wake_late_us,
@@ -578,9 +578,9 @@ fn run_loop(mut fw: Firmware<Option<FileMarkStore>>, mut can: impl CanBus, mut c
     }
     log::info!(
         "stopped after {} ticks, {} planned releases, {} overruns",
-        fw.counters.ticks,
-        fw.counters.planned_releases,
-        fw.gate().overruns
+        fw.counters().ticks,
+        fw.counters().planned_releases,
+        fw.gate().overruns()
     );
     code
 }

@@ -12,7 +12,7 @@
 
 use super::schedule::{Release, ReleaseGate, Scheduler, TickEvents, TimingConfig};
 use super::transport::{CanBus, Datagrams};
-use crate::capacity::{MAP_BYTES, MAX_PEOPLE};
+use crate::capacity::MAX_PEOPLE;
 use crate::drive::{ControlState, DeadReckoning, DriveConfig, Driver, FrameQueue};
 use crate::planner::{Output, Planner, Status};
 use crate::types::{Command, Instant, LocalMap, Millis, Observation, PersonObs, Pose2};
@@ -82,14 +82,10 @@ pub struct PlanRequest {
     pub robot: Pose2,
     /// Target id.
     pub target_id: Option<u32>,
-    /// People (`n_people` valid).
-    pub people: [PersonObs; MAX_PEOPLE],
-    /// Valid people.
-    pub n_people: usize,
-    /// Local map (valid when `has_map`).
-    pub map: LocalMap,
-    /// A fresh map is present.
-    pub has_map: bool,
+    /// The people the planner is told about.
+    pub people: heapless::Vec<PersonObs, MAX_PEOPLE>,
+    /// The local map, when a fresh one is present.
+    pub map: Option<LocalMap>,
 }
 
 impl PlanRequest {
@@ -101,10 +97,8 @@ impl PlanRequest {
             time: Instant::from_micros(0),
             robot: Pose2::new(0.0, 0.0, 0.0),
             target_id: None,
-            people: [PersonObs::new(0, 0.0, 0.0); MAX_PEOPLE],
-            n_people: 0,
-            map: LocalMap::empty(0.0, 0.0, 1.0),
-            has_map: false,
+            people: heapless::Vec::new(),
+            map: None,
         }
     }
 
@@ -114,8 +108,8 @@ impl PlanRequest {
             time: self.time,
             robot: self.robot,
             target_id: self.target_id,
-            people: &self.people[..self.n_people.min(MAX_PEOPLE)],
-            map: self.has_map.then_some(&self.map),
+            people: &self.people,
+            map: self.map.as_ref(),
         }
     }
 }
@@ -178,7 +172,7 @@ pub fn planning_telemetry(
     }
     t.target = None;
     t.people.clear();
-    for p in &req.people[..req.n_people.min(MAX_PEOPLE)] {
+    for p in &req.people {
         if Some(p.id) == req.target_id {
             t.target = Some([p.x, p.y]);
         } else {
@@ -315,7 +309,7 @@ pub struct Firmware<S: MarkStore = NoStore> {
     req: PlanRequest,
     log_budget: (i64, u32),
     /// What the loop did since start-up: ticks, plans, releases, telemetry.
-    pub counters: LoopCounters,
+    counters: LoopCounters,
 }
 
 impl Firmware<NoStore> {
@@ -392,6 +386,11 @@ impl<S: MarkStore> Firmware<S> {
     /// caller need not wake on arrivals (a flood cannot keep the loop busy).
     pub fn wants_datagrams(&self) -> bool {
         self.udp_budget > 0
+    }
+
+    /// What the loop did since start-up (ticks, cycles, releases, wake-ups, bounds hit).
+    pub fn counters(&self) -> &LoopCounters {
+        &self.counters
     }
 
     /// The driver.
@@ -476,7 +475,7 @@ impl<S: MarkStore> Firmware<S> {
                 if t.target().is_some() {
                     self.last_target = Some(now);
                 }
-                self.dr.anchor(t.robot, meas, &self.driver.odometer);
+                self.dr.anchor(t.robot, meas, self.driver.odometer());
             }
             Ok(r) if r.kind == Kind::Map => {
                 if let Some(m) = self.rx.map() {
@@ -588,7 +587,7 @@ impl<S: MarkStore> Firmware<S> {
                 Release::Fallback => {
                     self.active = Command::ZERO;
                     self.overrun = true;
-                    log::warn!("loop: cycle {c} not planned by its release: fallback released (overruns {})", self.gate.overruns);
+                    log::warn!("loop: cycle {c} not planned by its release: fallback released (overruns {})", self.gate.overruns());
                 }
             }
             self.wd.on_release(self.overrun);
@@ -675,27 +674,21 @@ impl<S: MarkStore> Firmware<S> {
         match self.obs_time {
             Some(obs) => {
                 r.time = obs;
-                r.robot = self.dr.estimate(&self.driver.odometer).unwrap_or(t.robot);
+                r.robot = self.dr.estimate(self.driver.odometer()).unwrap_or(t.robot);
                 r.target_id = t.target_id;
-                r.n_people = t.people(self.p.min_confidence, &mut r.people);
+                t.people(self.p.min_confidence, &mut r.people);
             }
             None => {
                 r.time = now;
                 r.robot = Pose2::default();
                 r.target_id = None;
-                r.n_people = 0;
+                r.people.clear();
             }
         }
         let fresh = self.map_time.is_some_and(|mt| {
             now.micros.saturating_sub(mt.micros) <= self.p.map_timeout_ms.as_micros()
         });
-        r.has_map = fresh;
-        if fresh {
-            r.map.origin_x = self.map.origin_x;
-            r.map.origin_y = self.map.origin_y;
-            r.map.resolution = self.map.resolution;
-            r.map.bits[..MAP_BYTES].copy_from_slice(&self.map.bits);
-        }
+        r.map = fresh.then(|| self.map.clone());
     }
 
     fn send_telemetry(
@@ -732,8 +725,8 @@ impl<S: MarkStore> Firmware<S> {
         t.control = self.driver.state().code();
         t.released = [sent.v, sent.omega];
         t.max_wake_late_us = self.wake_late_window;
-        t.overruns = self.gate.overruns;
-        t.rejected = self.rx.counters.rejected();
+        t.overruns = self.gate.overruns();
+        t.rejected = self.rx.counters().rejected();
         self.wake_late_window = 0;
         self.telem_seq += 1;
         let n = emit(

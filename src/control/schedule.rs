@@ -252,10 +252,8 @@ pub enum Release<T> {
 pub struct ReleaseGate<T> {
     in_flight: Option<u64>,
     ready: Option<(u64, Instant, T)>,
-    /// Overruns (fallbacks released).
-    pub overruns: u32,
-    /// Results discarded because they came after their release.
-    pub late_results: u32,
+    overruns: u32,
+    late_results: u32,
 }
 
 impl<T: Copy + PartialEq> Default for ReleaseGate<T> {
@@ -265,6 +263,16 @@ impl<T: Copy + PartialEq> Default for ReleaseGate<T> {
 }
 
 impl<T: Copy + PartialEq> ReleaseGate<T> {
+    /// Overruns: fallbacks released because the plan was not ready by its release.
+    pub fn overruns(&self) -> u32 {
+        self.overruns
+    }
+
+    /// Results discarded because they came after their release.
+    pub fn late_results(&self) -> u32 {
+        self.late_results
+    }
+
     /// A gate with nothing in flight, nothing ready and no overrun counted.
     pub const fn new() -> Self {
         Self {

@@ -179,10 +179,8 @@ pub struct Driver {
     motors: [Option<MotorLow>; 4],
     warn_bits: (u16, u8),
     measured: Command,
-    /// Wheel odometry.
-    pub odometer: Odometer,
-    /// Frames seen and sent, robot reboots and control-state changes since start-up.
-    pub counters: DriverCounters,
+    odometer: Odometer,
+    counters: DriverCounters,
 }
 
 fn age_us(now: Instant, t: Option<Instant>) -> Option<i64> {
@@ -190,6 +188,16 @@ fn age_us(now: Instant, t: Option<Instant>) -> Option<i64> {
 }
 
 impl Driver {
+    /// Wheel odometry from the robot's 0x311 frames.
+    pub fn odometer(&self) -> &Odometer {
+        &self.odometer
+    }
+
+    /// Frames seen and sent, robot reboots and control-state changes since start-up.
+    pub fn counters(&self) -> &DriverCounters {
+        &self.counters
+    }
+
     /// A driver (robot assumed in standby until it reports otherwise).
     pub fn new(cfg: DriveConfig) -> Self {
         Self {

@@ -19,11 +19,9 @@ pub struct Odometer {
     track: f32,
     last: Option<(i32, i32)>,
     pose: Pose2,
-    ring: [(Instant, Pose2); ODOM_HISTORY],
-    head: usize,
-    len: usize,
-    /// Steps dropped as counter resets (robot reboot).
-    pub resets: u32,
+    /// The poses of the last frames with their times.
+    history: heapless::HistoryBuf<(Instant, Pose2), ODOM_HISTORY>,
+    resets: u32,
 }
 
 impl Odometer {
@@ -33,9 +31,7 @@ impl Odometer {
             track,
             last: None,
             pose: Pose2::default(),
-            ring: [(Instant::default(), Pose2::default()); ODOM_HISTORY],
-            head: 0,
-            len: 0,
+            history: heapless::HistoryBuf::new(),
             resets: 0,
         }
     }
@@ -58,25 +54,24 @@ impl Odometer {
             }
         }
         self.last = Some((left_mm, right_mm));
-        self.head = (self.head + 1) % ODOM_HISTORY;
-        self.ring[self.head] = (now, self.pose);
-        self.len = (self.len + 1).min(ODOM_HISTORY);
+        self.history.write((now, self.pose));
+    }
+
+    /// Steps dropped as counter resets (robot reboot).
+    pub fn resets(&self) -> u32 {
+        self.resets
     }
 
     /// The newest odometry pose.
     pub fn pose(&self) -> Option<Pose2> {
-        (self.len > 0).then_some(self.pose)
+        (!self.history.is_empty()).then_some(self.pose)
     }
 
     /// The odometry pose at `t`: the newest sample not after `t` (the oldest kept if all
     /// are after `t`); None without samples.
     pub fn pose_at(&self, t: Instant) -> Option<Pose2> {
-        if self.len == 0 {
-            return None;
-        }
         let mut best = None;
-        for k in 0..self.len {
-            let (ts, p) = self.ring[(self.head + ODOM_HISTORY - k) % ODOM_HISTORY];
+        for &(ts, p) in self.history.oldest_ordered().rev() {
             best = Some(p);
             if ts <= t {
                 break;

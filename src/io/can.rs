@@ -43,8 +43,7 @@ pub struct SocketCanBus {
     next_open: Instant,
     now: Instant,
     last_problem: Option<ErrorKind>,
-    /// Opens, frames sent and received, and errors since start-up.
-    pub counters: CanCounters,
+    counters: CanCounters,
 }
 
 /// A hint for an open/IO error, for the log.
@@ -60,6 +59,11 @@ pub fn hint(e: &std::io::Error) -> &'static str {
 }
 
 impl SocketCanBus {
+    /// Opens, frames sent and received, and errors since start-up.
+    pub fn counters(&self) -> &CanCounters {
+        &self.counters
+    }
+
     /// A bus on `iface`, (re)opened at most every `retry` (at least 10 ms). Nothing is
     /// opened until the first [`CanBus::service`] call (or [`SocketCanBus::try_open`]).
     pub fn new(iface: &str, retry: Millis) -> Self {

@@ -256,8 +256,7 @@ pub struct Receiver {
     tracks: TrackMsg,
     map: Option<MapMsg>,
     resume: Option<ResumeMsg>,
-    /// Datagrams accepted and rejected (by reason) since start-up.
-    pub counters: RxCounters,
+    counters: RxCounters,
 }
 
 impl Receiver {
@@ -447,6 +446,11 @@ impl Receiver {
         self.counters.mark_writes = self.counters.mark_writes.saturating_add(1);
         self.counters.mark_refreshes = self.counters.mark_refreshes.saturating_add(1);
         true
+    }
+
+    /// Datagrams accepted and rejected (by reason) since start-up, and mark writes.
+    pub fn counters(&self) -> &RxCounters {
+        &self.counters
     }
 
     /// What the store holds (the marks written ahead).

@@ -93,17 +93,21 @@ impl TrackMsg {
         encode_body(self, out)
     }
 
-    /// Copies the tracks whose confidence is at least `min_confidence` (a track without a
-    /// confidence always qualifies) into `out` as planner observations; returns how many.
-    pub fn people(&self, min_confidence: f32, out: &mut [PersonObs; MAX_PEOPLE]) -> usize {
-        let mut n = 0;
+    /// Replaces `out` with the tracks whose confidence is at least `min_confidence` (a
+    /// track without a confidence always qualifies), as planner observations; returns how
+    /// many (it cannot overflow: both hold [`MAX_PEOPLE`]).
+    pub fn people(
+        &self,
+        min_confidence: f32,
+        out: &mut heapless::Vec<PersonObs, MAX_PEOPLE>,
+    ) -> usize {
+        out.clear();
         for t in &self.tracks {
             if t.confidence.is_none_or(|c| c >= min_confidence) {
-                out[n] = PersonObs::new(t.id, t.x, t.y);
-                n += 1;
+                let _ = out.push(PersonObs::new(t.id, t.x, t.y));
             }
         }
-        n
+        out.len()
     }
 
     /// The target's track, if the target id is set and present.
@@ -150,7 +154,7 @@ mod tests {
         assert_eq!(n, 26 + 2 + 8 + 1 + 8 + 1 + 4);
         assert_eq!(TrackMsg::parse(b).unwrap(), m);
         assert_eq!(m.target().map(|t| t.id), Some(7));
-        let mut out = [PersonObs::new(0, 0.0, 0.0); MAX_PEOPLE];
+        let mut out = heapless::Vec::new();
         assert_eq!(m.people(0.5, &mut out), 1);
         assert_eq!(m.people(0.1, &mut out), 2);
         assert_eq!(out[1], PersonObs::new(300, -1.0, 0.25));

@@ -87,7 +87,7 @@ fn the_robot_follows_a_walking_target() {
             telemetry.push(TelemetryMsg::parse(p.body()).unwrap());
         }
     }
-    assert_eq!(fw.gate().overruns, 0);
+    assert_eq!(fw.gate().overruns(), 0);
     assert!(telemetry.len() >= 150);
     let following = telemetry.iter().filter(|m| m.status == 0).count();
     assert!(
