@@ -241,14 +241,14 @@ impl Planner {
             max_speed: 2.0,
         };
         crate::predict::interact::apply(&mut self.preds, robot, cfg.dt, &interaction);
-        self.diag.people = self.preds.len;
-        let Some(target) = self.preds.target else {
+        self.diag.people = self.preds.len();
+        let Some(target) = self.preds.target() else {
             self.sampler.reset();
             self.mppi.reset();
             return self.finish(Command::ZERO, Status::TargetLost);
         };
-        self.diag.target_extrapolated = !self.preds.seen[target];
-        let searching = is_searching(&cfg.occlusion, self.preds.unseen_s[target]);
+        self.diag.target_extrapolated = !self.preds[target].seen;
+        let searching = is_searching(&cfg.occlusion, self.preds[target].unseen_s);
         if searching {
             self.preds.hold(target);
         }
@@ -267,24 +267,20 @@ impl Planner {
         let res = self
             .sampler
             .step(&cfg, sample_preds, target, robot, obs.map);
-        self.diag.candidates_evaluated = self.sampler.len as u32;
+        self.diag.candidates_evaluated = self.sampler.candidates().len() as u32;
         self.diag.choice = Some(res.choice);
         self.diag.point = res.point;
         self.diag.heading = res.heading;
         self.diag.target_speed = res.target_speed;
-        let chosen = match res.choice {
-            Choice::Selected(i) => Some(self.sampler.candidates[i]),
-            Choice::Kept | Choice::Fixed => Some(self.sampler.candidates[0]),
-            Choice::NoFeasible => None,
-        };
+        let chosen = self.sampler.chosen(res.choice).copied();
         self.diag.terms = chosen.map_or([0.0; SampleCritic::COUNT], |c| c.terms);
         self.diag.critics = chosen.map_or([0.0; SampleCritic::COUNT], |c| c.critic_costs(&cfg));
         self.diag.total = chosen.map_or(f32::INFINITY, |c| c.total);
 
         // Hold only for a target seen now: an unseen one may be walking on behind its
         // occluder.
-        let p_target = self.preds.path[target][0];
-        if self.preds.seen[target]
+        let p_target = self.preds[target].path[0];
+        if self.preds[target].seen
             && res.target_speed < cfg.sample.hold_speed
             && (p_target - robot).norm() < cfg.sample.hold_distance
         {
@@ -303,7 +299,7 @@ impl Planner {
         };
         let status = match res.point {
             Some(point) if searching => {
-                goal_trajectory(&mppi_preds.path[target], point, steps, &mut self.diag.goals);
+                goal_trajectory(&mppi_preds[target].path, point, steps, &mut self.diag.goals);
                 Status::Searching
             }
             None if searching => {
@@ -311,7 +307,7 @@ impl Planner {
                 Status::Searching
             }
             Some(point) => {
-                goal_trajectory(&mppi_preds.path[target], point, steps, &mut self.diag.goals);
+                goal_trajectory(&mppi_preds[target].path, point, steps, &mut self.diag.goals);
                 if res.choice == Choice::NoFeasible {
                     Status::NoFeasibleCandidate
                 } else {
@@ -332,12 +328,12 @@ impl Planner {
         // or weight (so a disabled critic). Capacity 2 × MAX_PEOPLE: pushes cannot fail.
         let m = &cfg.mppi;
         let mut keepouts: heapless::Vec<KeepOut<'_>, MAX_KEEPOUTS> = heapless::Vec::new();
-        for j in 0..mppi_preds.len {
-            let path = &mppi_preds.path[j];
+        for j in 0..mppi_preds.len() {
+            let path = &mppi_preds[j].path;
             let (radius, critic) = if j == target {
                 (m.target_clearance, MppiCritic::TargetClearance)
             } else {
-                let grow = uncertainty_margin(&cfg.occlusion, mppi_preds.unseen_s[j]);
+                let grow = uncertainty_margin(&cfg.occlusion, mppi_preds[j].unseen_s);
                 (m.d_safe + grow, MppiCritic::Encroachment)
             };
             let _ = keepouts.push(KeepOut {
@@ -358,7 +354,7 @@ impl Planner {
             .mppi
             .solve(&cfg, obs.robot, &self.diag.goals, &keepouts);
         drop(keepouts);
-        self.diag.mppi = self.mppi.stats;
+        self.diag.mppi = *self.mppi.stats();
         self.finish(cmd, status)
     }
 }

@@ -33,7 +33,7 @@ fn obs<'a>(
 /// The target's predicted position now (panics when the target is not tracked).
 fn target_position(p: &Planner) -> Vec2 {
     let pr = p.predictions();
-    pr.path[pr.target.expect("the target is tracked")][0]
+    pr[pr.target().expect("the target is tracked")].path[0]
 }
 
 /// No feasible candidate and no earlier point: the goal trajectory is the robot's own
@@ -85,7 +85,7 @@ fn capacity_exceeded_keeps_the_nearest_and_counts_the_rest() {
         // The kept are the nearest to the robot (at the origin): none dropped is nearer
         // than any kept (ties at the cut may go either way).
         let pr = p.predictions();
-        let kept = &pr.ids[..pr.len];
+        let kept: Vec<u32> = pr.iter().map(|q| q.id).collect();
         assert!(kept.contains(&1), "the target is kept");
         let dist = |q: &PersonObs| (q.x * q.x + q.y * q.y).sqrt();
         let farthest_kept = people
@@ -330,7 +330,7 @@ fn surrounded_by_pedestrians_on_every_candidate() {
             "{:?}",
             d.choice
         );
-        let rollout = &p.mppi().optimal[..=cfg.horizon];
+        let rollout = &p.mppi().optimal()[..=cfg.horizon];
         let clearance = people[1..]
             .iter()
             .flat_map(|q| {

@@ -109,7 +109,7 @@ fn disabling_a_sampler_critic_changes_the_chosen_point_and_zeroes_its_cost() {
         let w = SampleCritic::weights(&without(&cfg, c).sample);
         let at = |p: &Planner, x: Vec2| {
             let s = p.sampler();
-            s.candidates[..s.len]
+            s.candidates()
                 .iter()
                 .find(|k| k.pos == x)
                 .map(|k| adap_rpf::sample::cost::total_cost(&k.terms, &w))
@@ -145,7 +145,12 @@ fn mppi_scene(c: MppiCritic) -> (Vec<Vec<PersonObs>>, LocalMap) {
 #[test]
 fn disabling_an_mppi_critic_changes_the_command_and_zeroes_its_cost() {
     let cfg = PlannerConfig::default();
-    let command = |p: &Planner| (p.mppi().u_v[0].to_bits(), p.mppi().u_w[0].to_bits());
+    let command = |p: &Planner| {
+        (
+            p.mppi().nominal_v()[0].to_bits(),
+            p.mppi().nominal_omega()[0].to_bits(),
+        )
+    };
     for c in MppiCritic::ALL {
         let (frames, map) = mppi_scene(c);
         let on = run(cfg, &frames, Some(&map));

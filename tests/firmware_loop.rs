@@ -512,7 +512,7 @@ fn telemetry_of_a_real_plan_fits_and_round_trips() {
     // The first cycle samples: every candidate, as the sampler evaluated it.
     let s = planner.sampler();
     assert_eq!(t.candidates.len(), NUM_CANDIDATES);
-    for (c, e) in t.candidates.iter().zip(&s.candidates[..s.len]) {
+    for (c, e) in t.candidates.iter().zip(s.candidates()) {
         assert_eq!(c.feasible, e.feasible);
         assert!(
             (c.position()[0] - e.pos.x).abs() <= 0.005 + 1e-6,

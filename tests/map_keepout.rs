@@ -54,7 +54,7 @@ fn wall_run(cfg: PlannerConfig) -> (usize, bool, f32) {
             map: Some(&map),
         });
         let n = cfg.horizon.min(MAX_HORIZON);
-        if crosses(&map, &p.mppi().optimal[..=n]) {
+        if crosses(&map, &p.mppi().optimal()[..=n]) {
             crossing += 1;
         }
         worst = worst.max(p.diagnostics().mppi.optimal_map_cost());

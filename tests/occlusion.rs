@@ -146,8 +146,7 @@ fn unseen_pedestrians_get_a_growing_margin_and_are_dropped() {
             map: None,
         });
         let pr = p.predictions();
-        let slot = (0..pr.len).find(|&i| pr.ids[i] == 5);
-        ages.push(slot.map(|i| pr.unseen_s[i]));
+        ages.push(pr.iter().find(|q| q.id == 5).map(|q| q.unseen_s));
     }
     // Seen for 3 cycles (age 0), then the age grows by 0.1 s a cycle ...
     assert_eq!(ages[2], Some(0.0));

@@ -47,10 +47,10 @@ proptest! {
         let v = (speed * heading.cos(), speed * heading.sin());
         let p = walk(cfg, (x, y), v, Pose2::new(x + rx, y + ry, 0.0), &[], 3);
         let s = p.sampler();
-        prop_assert!(s.len > 0);
-        let target = p.predictions().path[p.predictions().target.unwrap()][0];
+        prop_assert!(!s.candidates().is_empty());
+        let target = p.predictions()[p.predictions().target().unwrap()].path[0];
         let dir = Vec2::new(heading.cos(), heading.sin());
-        for c in &s.candidates[..s.len] {
+        for c in s.candidates() {
             let off = c.pos - target;
             let r = off.norm();
             prop_assert!(r >= cfg.sample.r_min - 1e-3 && r <= cfg.sample.r_max + 1e-3, "r = {}", r);
@@ -115,7 +115,7 @@ proptest! {
 fn pedestrian_on_the_goal_trajectory_is_avoided() {
     let cfg = PlannerConfig::default();
     let clearance = |p: &Planner, q: Vec2| {
-        p.mppi().optimal[..=cfg.horizon.min(MAX_HORIZON)]
+        p.mppi().optimal()[..=cfg.horizon.min(MAX_HORIZON)]
             .iter()
             .map(|s| (Vec2::new(s.x, s.y) - q).norm())
             .fold(f32::MAX, f32::min)
@@ -185,7 +185,7 @@ fn seed_changes_the_noise() {
     c2.mppi.seed = 2;
     let a = walk(c1, (3.0, 0.0), (1.0, 0.0), Pose2::default(), &[], 5);
     let b = walk(c2, (3.0, 0.0), (1.0, 0.0), Pose2::default(), &[], 5);
-    assert_ne!(a.mppi().u_v, b.mppi().u_v);
+    assert_ne!(a.mppi().nominal_v(), b.mppi().nominal_v());
 }
 
 /// With an acceleration bound configured, consecutive MPPI outputs never change by more
@@ -244,7 +244,7 @@ fn collision_keepout_adds_clearance() {
             &[PersonObs::new(2, spot.x, spot.y)],
             10,
         );
-        p.mppi().optimal[..=cfg.horizon]
+        p.mppi().optimal()[..=cfg.horizon]
             .iter()
             .map(|s| (Vec2::new(s.x, s.y) - spot).norm())
             .fold(f32::MAX, f32::min)

@@ -172,7 +172,7 @@ pub fn planning_telemetry(
     t.optimal.clear();
     let m = planner.mppi();
     if d.mppi.steps > 0 {
-        for p in &m.optimal[..(d.mppi.steps as usize + 1).min(m.optimal.len())] {
+        for p in &m.optimal()[..(d.mppi.steps as usize + 1).min(m.optimal().len())] {
             let _ = t.optimal.push(*p);
         }
     }
@@ -190,7 +190,7 @@ pub fn planning_telemetry(
     // sampler keeps the previous cycle's otherwise).
     if d.choice.is_some() {
         let s = planner.sampler();
-        for c in &s.candidates[..s.len.min(s.candidates.len())] {
+        for c in s.candidates() {
             let q = TelemetryCandidate::quantise(c.pos.x, c.pos.y, c.total, c.feasible);
             let _ = t.candidates.push(q);
         }

@@ -83,19 +83,19 @@ impl MppiStats {
 /// arrays for the rollouts, the map keep-out's table. About 154 KiB; see `memory-budget.md`.
 #[derive(Clone)]
 pub struct Mppi {
-    /// Nominal linear velocities U_v, one per step.
-    pub u_v: [f32; MAX_HORIZON],
+    /// Nominal linear velocities U_v, one per step (the warm start).
+    u_v: [f32; MAX_HORIZON],
     /// Nominal angular velocities U_ω.
-    pub u_w: [f32; MAX_HORIZON],
+    u_w: [f32; MAX_HORIZON],
     bank: [f32; BANK_LEN],
     rng: SplitMix64,
-    pub(crate) scratch: kernel::Scratch,
+    scratch: kernel::Scratch,
     /// The static map's keep-out cost, rebuilt by [`Mppi::set_map`].
     map: MapField,
     /// The optimal rollout of the last solve: poses at steps 0..=N.
-    pub optimal: [Pose2; MAX_HORIZON + 1],
+    optimal: [Pose2; MAX_HORIZON + 1],
     /// Counters of the last solve.
-    pub stats: MppiStats,
+    stats: MppiStats,
     /// The robot's current (v, ω): the rollouts start from it under an acceleration bound.
     /// [`Mppi::solve`] sets it to its own output; [`Mppi::set_current`] overrides it.
     current: Command,
@@ -131,6 +131,32 @@ impl Mppi {
         m
     }
 
+    /// The nominal linear velocities U_v (m/s), one per horizon step: after a solve, `[0]`
+    /// is the command it returned and the rest the warm start of the next solve.
+    #[inline]
+    pub fn nominal_v(&self) -> &[f32; MAX_HORIZON] {
+        &self.u_v
+    }
+
+    /// The nominal angular velocities U_ω (rad/s), as [`Mppi::nominal_v`].
+    #[inline]
+    pub fn nominal_omega(&self) -> &[f32; MAX_HORIZON] {
+        &self.u_w
+    }
+
+    /// The optimal (updated nominal) rollout of the last solve, rolled out exactly: poses at
+    /// steps `0..=steps` (`stats().steps`); the rest is stale.
+    #[inline]
+    pub fn optimal(&self) -> &[Pose2; MAX_HORIZON + 1] {
+        &self.optimal
+    }
+
+    /// Counters and costs of the last solve.
+    #[inline]
+    pub fn stats(&self) -> &MppiStats {
+        &self.stats
+    }
+
     /// Zeroes the nominal sequence (the next solve starts cold).
     pub fn reset(&mut self) {
         self.u_v = [0.0; MAX_HORIZON];
@@ -157,7 +183,7 @@ impl Mppi {
     }
 
     /// Shifts the nominal sequence one step earlier (warm start), repeating the last value.
-    pub fn shift(&mut self, steps: usize) {
+    fn shift(&mut self, steps: usize) {
         let n = steps.min(MAX_HORIZON);
         if n == 0 {
             return;
@@ -244,7 +270,7 @@ impl Mppi {
         (pruned, map_steps, min_cost, ess)
     }
 
-    /// Rolls the nominal sequence out exactly (libm sin/cos) into [`Self::optimal`] and
+    /// Rolls the nominal sequence out exactly (libm sin/cos) into [`Self::optimal()`] and
     /// returns its cost (without the control-cost term) and that cost per critic.
     fn rollout_optimal(
         &mut self,

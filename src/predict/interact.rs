@@ -21,7 +21,7 @@ pub struct Interaction {
 
 /// The push on a person at `p` from someone at `q`: along `p − q`, `strength` at zero
 /// distance falling linearly to 0 at `range`; zero when they coincide or are out of range.
-pub fn push(p: Vec2, q: Vec2, strength: f32, range: f32) -> Vec2 {
+fn push(p: Vec2, q: Vec2, strength: f32, range: f32) -> Vec2 {
     let d = p - q;
     let n = d.norm();
     if !(n > 1e-4 && n < range && n.is_finite()) {
@@ -32,36 +32,41 @@ pub fn push(p: Vec2, q: Vec2, strength: f32, range: f32) -> Vec2 {
 
 /// Re-integrates every predicted path of `preds` with the pushes of the others' corrected
 /// positions at the same step and of the robot (held at `robot`). Paths start where they
-/// started (`path[i][0]` is kept); `preds.velocity` keeps the CVM velocity.
+/// started (each `path[0]` is kept); each [`Prediction::velocity`](super::Prediction::velocity)
+/// keeps the CVM velocity.
 pub fn apply(preds: &mut Predictions, robot: Vec2, dt: f32, it: &Interaction) {
     if !(it.strength > 0.0 && it.range > 0.0 && dt > 0.0 && it.strength.is_finite()) {
         return;
     }
-    let n = preds.len.min(MAX_PEOPLE);
+    let steps = preds.steps;
+    let people = &mut preds.people;
+    let n = people.len();
     let relax = it.relax_s.max(dt);
     let mut vel = [Vec2::zeros(); MAX_PEOPLE];
-    vel[..n].copy_from_slice(&preds.velocity[..n]);
-    for k in 1..=preds.steps {
+    for (v, p) in vel.iter_mut().zip(people.iter()) {
+        *v = p.velocity;
+    }
+    for k in 1..=steps {
         for i in 0..n {
-            let p = preds.path[i][k - 1];
+            let p = people[i].path[k - 1];
             let mut f =
-                (preds.velocity[i] - vel[i]) / relax + push(p, robot, it.strength, it.range);
+                (people[i].velocity - vel[i]) / relax + push(p, robot, it.strength, it.range);
             for j in 0..n {
                 if j != i {
-                    f += push(p, preds.path[j][k - 1], it.strength, it.range);
+                    f += push(p, people[j].path[k - 1], it.strength, it.range);
                 }
             }
             let mut v = vel[i] + f * dt;
             let s = v.norm();
             if !s.is_finite() {
-                v = preds.velocity[i];
+                v = people[i].velocity;
             } else if s > it.max_speed {
                 v *= it.max_speed / s;
             }
             vel[i] = v;
         }
-        for i in 0..n {
-            preds.path[i][k] = preds.path[i][k - 1] + vel[i] * dt;
+        for (p, v) in people.iter_mut().zip(vel.iter()) {
+            p.path[k] = p.path[k - 1] + *v * dt;
         }
     }
 }
@@ -72,14 +77,15 @@ mod tests {
 
     fn two_walking_at_each_other() -> Predictions {
         let mut p = Predictions::new();
-        p.len = 2;
         p.steps = 20;
-        p.velocity[0] = Vec2::new(1.0, 0.0);
-        p.velocity[1] = Vec2::new(-1.0, 0.0);
-        for k in 0..=20 {
-            let t = k as f32 * 0.1;
-            p.path[0][k] = Vec2::new(-2.0 + t, 0.05);
-            p.path[1][k] = Vec2::new(2.0 - t, -0.05);
+        for (sign, y) in [(-1.0, 0.05), (1.0, -0.05)] {
+            let mut q = super::super::Prediction::EMPTY;
+            q.velocity = Vec2::new(-sign, 0.0);
+            for k in 0..=20 {
+                let t = k as f32 * 0.1;
+                q.path[k] = Vec2::new(sign * (2.0 - t), y);
+            }
+            assert!(p.people.push(q).is_ok());
         }
         p
     }
@@ -94,17 +100,17 @@ mod tests {
             max_speed: 2.0,
         };
         let cvm_min = (0..=20)
-            .map(|k| (p.path[0][k] - p.path[1][k]).norm())
+            .map(|k| (p[0].path[k] - p[1].path[k]).norm())
             .fold(f32::MAX, f32::min);
         apply(&mut p, Vec2::new(0.0, 50.0), 0.1, &it);
         let min = (0..=20)
-            .map(|k| (p.path[0][k] - p.path[1][k]).norm())
+            .map(|k| (p[0].path[k] - p[1].path[k]).norm())
             .fold(f32::MAX, f32::min);
         assert!(
             cvm_min < 0.15 && min > 0.25,
             "cvm {cvm_min}, interacting {min}"
         );
-        assert_eq!(p.path[0][0], Vec2::new(-2.0, 0.05), "the start is kept");
+        assert_eq!(p[0].path[0], Vec2::new(-2.0, 0.05), "the start is kept");
         // Off: nothing changes.
         let mut q = two_walking_at_each_other();
         apply(
@@ -116,7 +122,7 @@ mod tests {
                 ..it
             },
         );
-        assert_eq!(q.path, two_walking_at_each_other().path);
+        assert_eq!(q.as_slice(), two_walking_at_each_other().as_slice());
     }
 
     #[test]

@@ -24,49 +24,61 @@ pub trait Predictor {
         -> Vec2;
 }
 
-/// The predicted futures of every tracked person for one cycle.
+/// One tracked person's predicted future, as [`Predictions::compute`] made it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prediction {
+    /// The track id.
+    pub id: u32,
+    /// Velocity the predictor used, m/s.
+    pub velocity: Vec2,
+    /// Seen in the current observation (false: extrapolated).
+    pub seen: bool,
+    /// Seconds since last seen (0 when seen now).
+    pub unseen_s: f32,
+    /// Predicted positions: `path[k]` at `now + k·dt` (`k = 0` is now), valid for
+    /// `k ≤` [`Predictions::steps`].
+    pub path: [Vec2; MAX_HORIZON + 1],
+}
+
+impl Prediction {
+    const EMPTY: Prediction = Prediction {
+        id: 0,
+        velocity: Vec2::new(0.0, 0.0),
+        seen: false,
+        unseen_s: 0.0,
+        path: [Vec2::new(0.0, 0.0); MAX_HORIZON + 1],
+    };
+
+    /// Holds the person still at `path[0]` over `steps` steps.
+    fn freeze(&mut self, steps: usize) {
+        let p0 = self.path[0];
+        self.path[1..=steps].fill(p0);
+    }
+}
+
+/// The predicted futures of every tracked person for one cycle, at most [`MAX_PEOPLE`], in
+/// the track table's order; index `i` is the person in slot `i` (`preds[i]`).
 ///
-/// Index `i` of every array is the person in slot `i`; `path[i][k]` is the position at
-/// `now + k·dt` (`k = 0` is now). Capacity [`MAX_PEOPLE`] × ([`MAX_HORIZON`] + 1).
+/// Only [`Predictions::compute`] fills it, so the slots, the target's slot and the horizon
+/// always agree.
 #[derive(Debug, Clone)]
 pub struct Predictions {
-    /// People predicted this cycle.
-    pub len: usize,
-    /// Their track ids.
-    pub ids: [u32; MAX_PEOPLE],
-    /// Velocity used for each, m/s.
-    pub velocity: [Vec2; MAX_PEOPLE],
-    /// Whether each was seen in the current observation (false: extrapolated).
-    pub seen: [bool; MAX_PEOPLE],
-    /// Seconds since each was last seen (0 when seen now).
-    pub unseen_s: [f32; MAX_PEOPLE],
-    /// Predicted positions.
-    pub path: [[Vec2; MAX_HORIZON + 1]; MAX_PEOPLE],
-    /// Slot of the target, if it is tracked.
-    pub target: Option<usize>,
-    /// Steps predicted (the horizon N).
-    pub steps: usize,
+    people: heapless::Vec<Prediction, MAX_PEOPLE>,
+    target: Option<usize>,
+    steps: usize,
 }
 
 impl Predictions {
     /// No predictions.
     pub const fn new() -> Self {
         Self {
-            len: 0,
-            ids: [0; MAX_PEOPLE],
-            velocity: [Vec2::new(0.0, 0.0); MAX_PEOPLE],
-            seen: [false; MAX_PEOPLE],
-            unseen_s: [0.0; MAX_PEOPLE],
-            path: [[Vec2::new(0.0, 0.0); MAX_HORIZON + 1]; MAX_PEOPLE],
+            people: heapless::Vec::new(),
             target: None,
             steps: 0,
         }
     }
 
     /// Predicts every track of `table` with `predictor`; `target_id` marks the target.
-    ///
-    /// With `static_world` every person is held at its current position (the ablation
-    /// "no prediction"): `path[i][k] = path[i][0]` for all k.
     pub fn compute<P: Predictor>(
         &mut self,
         table: &TrackTable,
@@ -77,50 +89,108 @@ impl Predictions {
         target_id: Option<u32>,
     ) {
         let steps = steps.min(MAX_HORIZON);
-        self.len = 0;
+        self.people.clear();
         self.target = None;
         self.steps = steps;
         for track in table.tracks() {
-            let i = self.len;
-            if i >= MAX_PEOPLE {
+            if self.people.push(Prediction::EMPTY).is_err() {
                 break;
             }
-            self.ids[i] = track.id();
-            self.seen[i] = track.last_seen() == now;
-            self.unseen_s[i] = now.secs_since(track.last_seen()).max(0.0);
-            self.velocity[i] = predictor.predict(track, now, dt, steps, &mut self.path[i]);
+            let i = self.people.len() - 1;
+            let p = &mut self.people[i];
+            p.id = track.id();
+            p.seen = track.last_seen() == now;
+            p.unseen_s = now.secs_since(track.last_seen()).max(0.0);
+            p.velocity = predictor.predict(track, now, dt, steps, &mut p.path);
             if Some(track.id()) == target_id {
                 self.target = Some(i);
             }
-            self.len += 1;
         }
     }
 
-    /// The same predictions with everyone held still at `path[i][0]`.
+    /// People predicted (target included).
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.people.len()
+    }
+
+    /// True when nobody is predicted.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.people.is_empty()
+    }
+
+    /// Every prediction, slot order.
+    #[inline]
+    pub fn as_slice(&self) -> &[Prediction] {
+        &self.people
+    }
+
+    /// Every prediction, slot order.
+    #[inline]
+    pub fn iter(&self) -> core::slice::Iter<'_, Prediction> {
+        self.people.iter()
+    }
+
+    /// The prediction in slot `i`, if there is one.
+    #[inline]
+    pub fn get(&self, i: usize) -> Option<&Prediction> {
+        self.people.get(i)
+    }
+
+    /// Slot of the target, if it is tracked.
+    #[inline]
+    pub fn target(&self) -> Option<usize> {
+        self.target
+    }
+
+    /// Steps predicted (the horizon N, at most [`MAX_HORIZON`]).
+    #[inline]
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// The same predictions with everyone held still at `path[0]` (the ablation "no
+    /// prediction").
     pub fn freeze(&mut self) {
-        for i in 0..self.len {
-            let p0 = self.path[i][0];
-            for k in 1..=self.steps {
-                self.path[i][k] = p0;
-            }
+        let steps = self.steps;
+        for p in self.people.iter_mut() {
+            p.freeze(steps);
         }
     }
 
-    /// Holds person `i` still at `path[i][0]` with zero velocity (a target being searched
+    /// Holds person `i` still at `path[0]` with zero velocity (a target being searched
     /// for); out-of-range slots are ignored.
     pub fn hold(&mut self, i: usize) {
-        if i < self.len {
-            let p0 = self.path[i][0];
-            for k in 1..=self.steps {
-                self.path[i][k] = p0;
-            }
-            self.velocity[i] = Vec2::zeros();
+        let steps = self.steps;
+        if let Some(p) = self.people.get_mut(i) {
+            p.freeze(steps);
+            p.velocity = Vec2::zeros();
         }
     }
 
     /// Slots of everyone but the target.
     pub fn pedestrians(&self) -> impl Iterator<Item = usize> + '_ {
-        (0..self.len).filter(move |&i| Some(i) != self.target)
+        (0..self.people.len()).filter(move |&i| Some(i) != self.target)
+    }
+}
+
+impl core::ops::Index<usize> for Predictions {
+    type Output = Prediction;
+
+    /// The prediction in slot `i`; panics when `i >= len()`.
+    #[inline]
+    fn index(&self, i: usize) -> &Prediction {
+        &self.people[i]
+    }
+}
+
+impl<'a> IntoIterator for &'a Predictions {
+    type Item = &'a Prediction;
+    type IntoIter = core::slice::Iter<'a, Prediction>;
+
+    fn into_iter(self) -> Self::IntoIter {
+        self.people.iter()
     }
 }
 

@@ -12,60 +12,69 @@ pub struct TrackSample {
     pub pos: Vec2,
 }
 
-/// One person's FIFO history (the newest [`HISTORY`] observations).
+/// One person's FIFO history (the newest [`HISTORY`] observations, never empty).
 #[derive(Debug, Clone)]
 pub struct Track {
     id: u32,
-    ring: [TrackSample; HISTORY],
-    head: usize,
-    len: usize,
+    history: heapless::HistoryBuf<TrackSample, HISTORY>,
 }
 
 impl Track {
     fn new(id: u32, first: TrackSample) -> Self {
-        Self {
-            id,
-            ring: [first; HISTORY],
-            head: 0,
-            len: 1,
-        }
+        let mut history = heapless::HistoryBuf::new();
+        history.write(first);
+        Self { id, history }
     }
 
     /// The track id.
+    #[inline]
     pub fn id(&self) -> u32 {
         self.id
     }
 
     /// Observations held (1..=[`HISTORY`]).
+    #[inline]
     pub fn len(&self) -> usize {
-        self.len
+        self.history.len()
     }
 
     /// Never true: a track holds at least its first observation.
+    #[inline]
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.history.is_empty()
     }
 
     /// Observation `i`, oldest first (`i < len()`; larger values give the newest).
+    #[inline]
     pub fn sample(&self, i: usize) -> TrackSample {
-        let i = i.min(self.len - 1);
-        self.ring[(self.head + HISTORY - self.len + 1 + i) % HISTORY]
+        let (old, new) = self.history.as_slices();
+        let i = i.min(self.len() - 1);
+        match old.get(i) {
+            Some(s) => *s,
+            None => new[i - old.len()],
+        }
+    }
+
+    /// Every observation held, oldest first.
+    #[inline]
+    pub fn iter(&self) -> impl DoubleEndedIterator<Item = &TrackSample> + Clone + '_ {
+        self.history.oldest_ordered()
     }
 
     /// The newest observation.
+    #[inline]
     pub fn newest(&self) -> TrackSample {
-        self.ring[self.head]
+        self.sample(usize::MAX)
     }
 
     /// When the track was last observed.
+    #[inline]
     pub fn last_seen(&self) -> Instant {
-        self.ring[self.head].time
+        self.newest().time
     }
 
     fn push(&mut self, s: TrackSample) {
-        self.head = (self.head + 1) % HISTORY;
-        self.ring[self.head] = s;
-        self.len = (self.len + 1).min(HISTORY);
+        self.history.write(s);
     }
 }
 
@@ -311,6 +320,11 @@ mod tests {
         assert_eq!(tr.len(), HISTORY);
         assert_eq!(tr.sample(0).pos.x, (20 - HISTORY) as f32);
         assert_eq!(tr.newest().pos.x, 19.0);
+        let xs: heapless::Vec<f32, HISTORY> = tr.iter().map(|s| s.pos.x).collect();
+        for (i, &x) in xs.iter().enumerate() {
+            assert_eq!(x, (20 - HISTORY + i) as f32);
+            assert_eq!(tr.sample(i).pos.x, x);
+        }
     }
 
     #[test]

@@ -49,14 +49,6 @@ impl Candidate {
     pub fn critic_costs(&self, cfg: &PlannerConfig) -> [f32; SampleCritic::COUNT] {
         cost::weighted_terms(&self.terms, &SampleCritic::weights(&cfg.sample))
     }
-
-    const EMPTY: Candidate = Candidate {
-        pos: Vec2::new(0.0, 0.0),
-        theta: 0.0,
-        terms: [0.0; 5],
-        total: f32::INFINITY,
-        feasible: false,
-    };
 }
 
 /// How this cycle's following point was obtained.
@@ -75,10 +67,8 @@ pub enum Choice {
 /// Sampler state carried between cycles, and this cycle's evaluated candidates.
 #[derive(Debug, Clone)]
 pub struct Sampler {
-    /// This cycle's candidates (`len` of them are valid).
-    pub candidates: [Candidate; NUM_CANDIDATES],
-    /// Candidates evaluated this cycle.
-    pub len: usize,
+    /// This cycle's evaluated candidates.
+    candidates: heapless::Vec<Candidate, NUM_CANDIDATES>,
     /// Previous following point as an offset from the target: (d, θ_rel).
     prev_rel: Option<(f32, f32)>,
     /// Previous following point, world frame (for stickiness).
@@ -110,8 +100,7 @@ impl Sampler {
     /// A sampler with no history.
     pub const fn new() -> Self {
         Self {
-            candidates: [Candidate::EMPTY; NUM_CANDIDATES],
-            len: 0,
+            candidates: heapless::Vec::new(),
             prev_rel: None,
             prev_point: None,
             heading: None,
@@ -125,7 +114,24 @@ impl Sampler {
         self.prev_point = None;
         self.heading = None;
         self.cycles_since_select = 0;
-        self.len = 0;
+        self.candidates.clear();
+    }
+
+    /// The candidates evaluated by the last [`Sampler::step`]: one when the point was kept
+    /// or fixed, `sample.candidates` when the sampler selected (indices as in
+    /// [`Choice::Selected`]); empty after [`Sampler::reset`].
+    #[inline]
+    pub fn candidates(&self) -> &[Candidate] {
+        &self.candidates
+    }
+
+    /// The candidate this cycle's `choice` refers to (`None` for [`Choice::NoFeasible`]).
+    pub fn chosen(&self, choice: Choice) -> Option<&Candidate> {
+        match choice {
+            Choice::Selected(i) => self.candidates.get(i),
+            Choice::Kept | Choice::Fixed => self.candidates.first(),
+            Choice::NoFeasible => None,
+        }
     }
 
     /// The target's heading φ (Eq. 1 on the current and the predicted next position, i.e.
@@ -176,14 +182,14 @@ impl Sampler {
                 feasible: false,
             };
         }
-        let n = preds.steps.max(1);
+        let n = preds.steps().max(1);
         let k_arr = cost::arrival_step(c, robot, s.v_assumed, cfg.dt, n) + 1;
         let k_occ = match s.occlusion_step {
             OcclusionStep::Horizon => n,
             OcclusionStep::Arrival => k_arr,
         };
-        let p_target_now = preds.path[target][0];
-        let p_target_occ = preds.path[target][k_occ];
+        let p_target_now = preds[target].path[0];
+        let p_target_occ = preds[target].path[k_occ];
 
         let tbox = cost::project_cylinder(
             c,
@@ -198,13 +204,13 @@ impl Sampler {
         let mut d_min = f32::INFINITY;
         for j in preds.pedestrians() {
             peds += 1;
-            let q = preds.path[j][k_occ];
+            let q = preds[j].path[k_occ];
             if !(s.skip_behind_target && (q - c).norm() > target_range) {
                 let pbox =
                     cost::project_cylinder(c, s.camera_height, q, s.person_radius, s.person_height);
                 iou_sum += cost::iou(&tbox, &pbox);
             }
-            d_min = d_min.min((preds.path[j][k_arr] - c).norm());
+            d_min = d_min.min((preds[j].path[k_arr] - c).norm());
         }
         let occ = if peds > 0 { iou_sum / peds as f32 } else { 0.0 };
         let terms = [
@@ -234,8 +240,8 @@ impl Sampler {
         robot: Vec2,
         map: Option<&LocalMap>,
     ) -> SampleResult {
-        let vel = preds.velocity[target];
-        let p_t = preds.path[target][0];
+        let vel = preds[target].velocity;
+        let p_t = preds[target].path[0];
         let phi = self.update_heading(cfg, vel, p_t, robot);
         let mut result = SampleResult {
             choice: Choice::NoFeasible,
@@ -243,13 +249,13 @@ impl Sampler {
             heading: phi,
             target_speed: vel.norm(),
         };
-        self.len = 0;
+        self.candidates.clear();
 
         if !cfg.ablation.adaptive_sampling {
             let th = phi + PI;
             let c = cost::candidate(p_t, cfg.sample.d_star, th);
-            self.candidates[0] = self.evaluate(cfg, c, th, preds, target, robot, map);
-            self.len = 1;
+            let fixed = self.evaluate(cfg, c, th, preds, target, robot, map);
+            self.keep_one(fixed);
             result.choice = Choice::Fixed;
             result.point = Some(c);
             self.remember(c, p_t, phi);
@@ -267,8 +273,7 @@ impl Sampler {
                 let kept = self.evaluate(cfg, c, th, preds, target, robot, map);
                 if kept.feasible {
                     self.cycles_since_select += 1;
-                    self.candidates[0] = kept;
-                    self.len = 1;
+                    self.keep_one(kept);
                     result.choice = Choice::Kept;
                     result.point = Some(c);
                     self.prev_point = Some(c);
@@ -283,12 +288,13 @@ impl Sampler {
             let (r, th) = cost::polar(u, phi, s.r_min, s.r_max);
             let c = cost::candidate(p_t, r, th);
             let cand = self.evaluate(cfg, c, th, preds, target, robot, map);
-            self.candidates[i] = cand;
+            if self.candidates.push(cand).is_err() {
+                break;
+            }
             if cand.feasible && best.is_none_or(|b| cand.total < self.candidates[b].total) {
                 best = Some(i);
             }
         }
-        self.len = s.candidates;
         match best {
             Some(b) => {
                 let c = self.candidates[b].pos;
@@ -306,6 +312,12 @@ impl Sampler {
             }
         }
         result
+    }
+
+    fn keep_one(&mut self, c: Candidate) {
+        self.candidates.clear();
+        // Cannot fail: the capacity is at least one.
+        let _ = self.candidates.push(c);
     }
 
     fn remember(&mut self, c: Vec2, p_t: Vec2, phi: f32) {

@@ -418,15 +418,15 @@ impl PredictionProbe {
             Some(TARGET_ID),
         );
         let (mut ade, mut fde, mut n) = (0.0, 0.0, 0u64);
-        let n_steps = self.preds.steps;
+        let n_steps = self.preds.steps();
         if n_steps == 0 {
             return (rep.dropped_capacity, 0.0, 0.0, 0);
         }
-        'slot: for s in 0..self.preds.len {
-            if !self.preds.seen[s] {
+        'slot: for s in 0..self.preds.len() {
+            if !self.preds[s].seen {
                 continue;
             }
-            let id = self.preds.ids[s];
+            let id = self.preds[s].id;
             let ti = if id == TARGET_ID {
                 target
             } else {
@@ -441,7 +441,7 @@ impl PredictionProbe {
                 let Some(truth) = tr.at(t + k as f64 * self.dt as f64) else {
                     continue 'slot;
                 };
-                let p = self.preds.path[s][k];
+                let p = self.preds[s].path[k];
                 let e = truth.dist(V2::new(p.x as f64, p.y as f64));
                 sum += e;
                 last = e;

@@ -170,14 +170,15 @@ impl Controller for AdapController {
         let s = self.planner.sampler();
         let m = self.planner.mppi();
         Snapshot {
-            candidates: s.candidates[..s.len]
+            candidates: s
+                .candidates()
                 .iter()
                 .map(|c| (v2(c.pos), c.feasible))
                 .collect(),
             point: d.point.map(v2),
             goals: d.goals[..d.steps].iter().map(|&g| v2(g)).collect(),
             rollout: if d.steps > 0 {
-                m.optimal[..=d.steps]
+                m.optimal()[..=d.steps]
                     .iter()
                     .map(|p| V2::new(p.x as f64, p.y as f64))
                     .collect()
@@ -233,17 +234,17 @@ impl Tracker {
             self.cfg.horizon,
             Some(TARGET_ID),
         );
-        self.preds.target
+        self.preds.target()
     }
 
     /// The target's heading from its CVM velocity (kept while it stands still).
     fn heading(&mut self, t: usize, robot: Vec2) -> f32 {
-        let v = self.preds.velocity[t];
+        let v = self.preds[t].velocity;
         if v.norm() > self.cfg.predict.still_speed.max(1e-3) {
             self.heading = Some(v.y.atan2(v.x));
         }
         self.heading.unwrap_or_else(|| {
-            let d = self.preds.path[t][0] - robot;
+            let d = self.preds[t].path[0] - robot;
             d.y.atan2(d.x)
         })
     }
@@ -265,24 +266,24 @@ impl Tracker {
             critic,
         };
         for j in self.preds.pedestrians() {
-            keep.push(ko(&self.preds.path[j], m.d_safe, MppiCritic::Encroachment));
+            keep.push(ko(&self.preds[j].path, m.d_safe, MppiCritic::Encroachment));
             if collision {
                 keep.push(ko(
-                    &self.preds.path[j],
+                    &self.preds[j].path,
                     m.collision_radius,
                     MppiCritic::Collision,
                 ));
             }
         }
-        if let Some(t) = self.preds.target {
+        if let Some(t) = self.preds.target() {
             keep.push(ko(
-                &self.preds.path[t],
+                &self.preds[t].path,
                 m.target_clearance,
                 MppiCritic::TargetClearance,
             ));
             if collision {
                 keep.push(ko(
-                    &self.preds.path[t],
+                    &self.preds[t].path,
                     m.collision_radius,
                     MppiCritic::Collision,
                 ));
@@ -292,7 +293,7 @@ impl Tracker {
     }
 
     fn rollout(&self) -> Vec<V2> {
-        self.mppi.optimal[..=self.steps]
+        self.mppi.optimal()[..=self.steps]
             .iter()
             .map(|p| V2::new(p.x as f64, p.y as f64))
             .collect()
@@ -423,7 +424,7 @@ impl Controller for KfFollower {
         let Some(t) = self.tr.observe(i) else {
             return Command::ZERO;
         };
-        let z = v2(self.tr.preds.path[t][0]);
+        let z = v2(self.tr.preds[t].path[0]);
         self.kf.step(z, self.tr.cfg.dt as f64);
         let robot = V2::new(i.robot.x as f64, i.robot.y as f64);
         let dt = self.tr.cfg.dt as f64;
@@ -518,13 +519,13 @@ impl Controller for PredefinedFollower {
         };
         let robot = Vec2::new(i.robot.x, i.robot.y);
         let phi = self.tr.heading(t, robot);
-        let pt = self.tr.preds.path[t][0];
+        let pt = self.tr.preds[t].path[0];
         self.cands.clear();
         let mut chosen = None;
         for &(d, a) in &PREDEFINED {
             let c = pt + Vec2::new((phi + a).cos(), (phi + a).sin()) * d;
             let free = self.tr.preds.pedestrians().all(|j| {
-                let q = self.tr.preds.path[j][0];
+                let q = self.tr.preds[j].path[0];
                 (q - c).norm() > 1.0 && seg_dist(q, c, pt) > 0.4
             });
             self.cands.push((v2(c), free));
@@ -538,7 +539,7 @@ impl Controller for PredefinedFollower {
         });
         self.point = Some(v2(c));
         goal_trajectory(
-            &self.tr.preds.path[t],
+            &self.tr.preds[t].path,
             c,
             self.tr.cfg.horizon,
             &mut self.tr.goals,
