@@ -25,7 +25,7 @@ pub fn clamp_finite(x: f32, lo: f32, hi: f32) -> f32 {
 /// sin and cos of a small angle |a| ≤ 0.4 rad by their Taylor series (error < 1e-9),
 /// branch-free so that loops over samples vectorise.
 #[inline(always)]
-pub fn small_sin_cos(a: f32) -> (f32, f32) {
+pub(crate) fn small_sin_cos(a: f32) -> (f32, f32) {
     let a2 = a * a;
     let s = a * (1.0 - a2 * (1.0 / 6.0 - a2 * (1.0 / 120.0 - a2 * (1.0 / 5040.0))));
     let c = 1.0 - a2 * (0.5 - a2 * (1.0 / 24.0 - a2 * (1.0 / 720.0)));
@@ -35,7 +35,7 @@ pub fn small_sin_cos(a: f32) -> (f32, f32) {
 /// min(a, b) as one SIMD instruction (`minps`): a NaN in `a` gives `b`. For the kernels,
 /// whose inputs are finite; `f32::min`'s NaN rules cost three instructions per lane.
 #[inline(always)]
-pub fn fast_min(a: f32, b: f32) -> f32 {
+pub(crate) fn fast_min(a: f32, b: f32) -> f32 {
     if a < b {
         a
     } else {
@@ -45,7 +45,7 @@ pub fn fast_min(a: f32, b: f32) -> f32 {
 
 /// max(a, b) as one SIMD instruction (`maxps`): a NaN in `a` gives `b`.
 #[inline(always)]
-pub fn fast_max(a: f32, b: f32) -> f32 {
+pub(crate) fn fast_max(a: f32, b: f32) -> f32 {
     if a > b {
         a
     } else {
@@ -57,7 +57,7 @@ pub fn fast_max(a: f32, b: f32) -> f32 {
 /// the classic bit-level reciprocal-square-root estimate refined by three Newton steps
 /// (relative error below 1e-6 for normal inputs; exactly 0 for 0).
 #[inline(always)]
-pub fn sqrt_fast(x: f32) -> f32 {
+pub(crate) fn sqrt_fast(x: f32) -> f32 {
     let y = f32::from_bits(0x5f37_59df_u32.wrapping_sub(x.to_bits() >> 1));
     let h = 0.5 * x;
     let y = y * (1.5 - h * y * y);

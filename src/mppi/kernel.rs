@@ -26,38 +26,38 @@ const ZERO: Lane = [0.0; LANES];
 
 /// Parameters of one solve, read once from the configuration.
 #[derive(Debug, Clone, Copy)]
-pub struct Params {
+pub(crate) struct Params {
     /// Chunks of samples (K rounded up to a multiple of [`LANES`]).
-    pub chunks: usize,
+    pub(crate) chunks: usize,
     /// Steps N.
-    pub steps: usize,
+    pub(crate) steps: usize,
     /// Step, s.
-    pub dt: f32,
+    pub(crate) dt: f32,
     /// Temperature λ.
-    pub lambda: f32,
+    pub(crate) lambda: f32,
     /// Weight γ of the control-cost term.
-    pub gamma: f32,
+    pub(crate) gamma: f32,
     /// Noise standard deviations.
-    pub std: (f32, f32),
+    pub(crate) std: (f32, f32),
     /// 1/σ².
-    pub inv_var: (f32, f32),
+    pub(crate) inv_var: (f32, f32),
     /// Velocity limits (v_min, v_max, ω_min, ω_max).
-    pub limits: (f32, f32, f32, f32),
+    pub(crate) limits: (f32, f32, f32, f32),
     /// Goal weight ([`MppiCritic::Goal`]; zero when disabled).
-    pub w_goal: f32,
+    pub(crate) w_goal: f32,
     /// Effort weight ([`MppiCritic::Effort`]; zero when disabled).
-    pub w_u: f32,
+    pub(crate) w_u: f32,
     /// Largest change of (v, ω) per step (acceleration × dt; infinite when unbounded).
-    pub max_step_change: (f32, f32),
+    pub(crate) max_step_change: (f32, f32),
     /// Velocity the rollouts start from (the robot's current command).
-    pub current: (f32, f32),
+    pub(crate) current: (f32, f32),
     /// Footprint-centre offset along the heading, m.
-    pub body_offset: f32,
+    pub(crate) body_offset: f32,
 }
 
 impl Params {
     /// From the planner configuration, with K and N already bounded.
-    pub fn from_config(cfg: &PlannerConfig, samples: usize, steps: usize) -> Self {
+    pub(crate) fn from_config(cfg: &PlannerConfig, samples: usize, steps: usize) -> Self {
         let m = &cfg.mppi;
         let l = &cfg.limits;
         Self {
@@ -81,7 +81,7 @@ impl Params {
     }
 
     /// Samples actually rolled out.
-    pub fn samples(&self) -> usize {
+    pub(crate) fn samples(&self) -> usize {
         self.chunks * LANES
     }
 
@@ -111,7 +111,7 @@ impl Params {
     }
 
     /// True when an acceleration bound is configured.
-    pub fn bounded_accel(&self) -> bool {
+    pub(crate) fn bounded_accel(&self) -> bool {
         self.max_step_change.0.is_finite() || self.max_step_change.1.is_finite()
     }
 }
@@ -133,9 +133,9 @@ pub struct Scratch {
     c: [Lane; CHUNKS],
     s: [Lane; CHUNKS],
     /// Total cost S_k of each sample.
-    pub cost: [Lane; CHUNKS],
+    pub(crate) cost: [Lane; CHUNKS],
     /// Softmax weight of each sample.
-    pub weight: [Lane; CHUNKS],
+    pub(crate) weight: [Lane; CHUNKS],
     /// Each sample's previous applied (v, ω), for the acceleration bound.
     vp: [Lane; CHUNKS],
     wp: [Lane; CHUNKS],
@@ -168,7 +168,7 @@ fn lane_of(bank: &[f32; BANK_LEN], at: usize) -> Lane {
 
 impl Scratch {
     /// Zeroed scratch.
-    pub const fn new() -> Self {
+    pub(crate) const fn new() -> Self {
         Self {
             x: [ZERO; CHUNKS],
             y: [ZERO; CHUNKS],
@@ -188,7 +188,7 @@ impl Scratch {
     /// [`super::map`]) is added in the same pass, at steps where the samples' box reaches a
     /// non-zero penalty. Returns the number of (keep-out, step) pairs evaluated and the
     /// number of steps at which the map was looked up.
-    pub fn rollout<const ACCEL: bool>(
+    pub(crate) fn rollout<const ACCEL: bool>(
         &mut self,
         p: &Params,
         start: Pose2,
@@ -310,7 +310,7 @@ impl Scratch {
 
     /// Softmax weights w_k ∝ exp(−(S_k − min S)/λ), normalised. Non-finite costs get weight
     /// zero. Returns (min S, effective sample size 1/Σw²).
-    pub fn softmax(&mut self, p: &Params) -> (f32, f32) {
+    pub(crate) fn softmax(&mut self, p: &Params) -> (f32, f32) {
         let nch = p.chunks;
         let mut min = f32::INFINITY;
         for c in self.cost[..nch].iter().flatten() {
@@ -349,7 +349,7 @@ impl Scratch {
     }
 
     /// U_t += Σ_k w_k ε_k,t with ε the perturbation actually applied after clamping.
-    pub fn update<const ACCEL: bool>(
+    pub(crate) fn update<const ACCEL: bool>(
         &mut self,
         p: &Params,
         u_v: &mut [f32; MAX_HORIZON],

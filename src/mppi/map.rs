@@ -24,7 +24,7 @@ use crate::types::LocalMap;
 pub const MAP_CELLS: usize = MAP_SIDE * MAP_SIDE;
 /// Side of the penalty table: the map's cells plus a ring of free cells, which every point
 /// off the grid is clamped to (so the lookup needs no comparison).
-pub const TABLE_SIDE: usize = MAP_SIDE + 2;
+pub(crate) const TABLE_SIDE: usize = MAP_SIDE + 2;
 /// Entries of the penalty table.
 pub const TABLE_LEN: usize = TABLE_SIDE * TABLE_SIDE;
 const SIDE: f32 = MAP_SIDE as f32;
@@ -50,7 +50,7 @@ pub struct MapField {
 
 impl MapField {
     /// A field that costs nothing (no map).
-    pub const fn new() -> Self {
+    pub(crate) const fn new() -> Self {
         Self {
             pen: [0.0; TABLE_LEN],
             origin: (0.0, 0.0),
@@ -61,12 +61,12 @@ impl MapField {
     }
 
     /// True when the field has an occupied cell: only then does it cost anything.
-    pub fn active(&self) -> bool {
+    pub(crate) fn active(&self) -> bool {
         self.occupied > 0
     }
 
     /// Occupied cells of the map represented in the table (every one of the map's).
-    pub fn occupied(&self) -> u32 {
+    pub(crate) fn occupied(&self) -> u32 {
         self.occupied
     }
 
@@ -74,7 +74,7 @@ impl MapField {
     /// No map, a map without occupied cells, a non-finite or non-positive resolution, a
     /// non-finite origin, or a zero clearance or weight leave the field off. Bounded work:
     /// [`MAP_CELLS`] × (2·r/resolution + 3, at most 2·[`MAP_SIDE`] + 1) steps.
-    pub fn build(&mut self, map: Option<&LocalMap>, clearance: f32, weight: f32) {
+    pub(crate) fn build(&mut self, map: Option<&LocalMap>, clearance: f32, weight: f32) {
         self.occupied = 0;
         let Some(m) = map else { return };
         let res = m.resolution;
@@ -113,7 +113,7 @@ impl MapField {
     /// region where the penalty is non-zero; otherwise the step's map term is zero for every
     /// sample and is skipped (exact pruning, as for the people's keep-outs).
     #[inline(always)]
-    pub fn reaches(&self, x0: f32, x1: f32, y0: f32, y1: f32) -> bool {
+    pub(crate) fn reaches(&self, x0: f32, x1: f32, y0: f32, y1: f32) -> bool {
         let (a0, a1, b0, b1) = self.reach;
         self.active() && x0 <= a1 && x1 >= a0 && y0 <= b1 && y1 >= b0
     }
@@ -123,7 +123,7 @@ impl MapField {
     /// comparison, no `as` conversion, neither of which vectorises), so that eight lanes run
     /// as one; a point exactly on a cell boundary may take either neighbour.
     #[inline(always)]
-    pub fn cell_index(&self, x: f32, y: f32) -> i32 {
+    pub(crate) fn cell_index(&self, x: f32, y: f32) -> i32 {
         let gx = (x - self.origin.0) * self.inv_res + 1.0;
         let gy = (y - self.origin.1) * self.inv_res + 1.0;
         // ⌊g⌋ as round(g − ½) of g clamped into the table (fast_max maps a NaN to 0).
@@ -140,14 +140,14 @@ impl MapField {
 
     /// The weighted map cost at the world point (x, y): `w_map·max(0, r² − d²)`.
     #[inline(always)]
-    pub fn penalty(&self, x: f32, y: f32) -> f32 {
+    pub(crate) fn penalty(&self, x: f32, y: f32) -> f32 {
         self.entry(self.cell_index(x, y))
     }
 
     /// Adds the map cost at eight footprint centres (bx, by) to `acc`: the indices are
     /// computed eight at a time, then the eight table entries are loaded.
     #[inline(always)]
-    pub fn add_cost(&self, bx: &[f32; LANES], by: &[f32; LANES], acc: &mut [f32; LANES]) {
+    pub(crate) fn add_cost(&self, bx: &[f32; LANES], by: &[f32; LANES], acc: &mut [f32; LANES]) {
         let mut idx = [0i32; LANES];
         for l in 0..LANES {
             idx[l] = self.cell_index(bx[l], by[l]);

@@ -39,7 +39,7 @@ pub fn encroachment(d2: f32, d_safe2: f32) -> f32 {
 }
 
 /// Control-effort cost (paper Eq. 15): |u_k|₂ = √(v² + ω²) (a norm, not squared; the
-/// square root is [`sqrt_fast`], which vectorises).
+/// square root is `math::sqrt_fast`, which vectorises).
 #[inline(always)]
 pub fn effort(v: f32, omega: f32) -> f32 {
     sqrt_fast(v * v + omega * omega)

@@ -44,7 +44,7 @@ impl SplitMix64 {
 pub const BANK_LEN: usize = NOISE_BANK + MAX_SAMPLES;
 
 /// Fills `bank` with standard normals (Box–Muller on `rng`).
-pub fn fill_bank(bank: &mut [f32; BANK_LEN], rng: &mut SplitMix64) {
+pub(crate) fn fill_bank(bank: &mut [f32; BANK_LEN], rng: &mut SplitMix64) {
     let mut i = 0;
     while i < BANK_LEN {
         let u1 = rng.next_open01();

@@ -8,11 +8,11 @@
 //! σ_z = `position_noise`):
 //!
 //! - prediction: x⁻ = F x, P⁻ = F P Fᵀ + Q, with F = [[1, Δt], [0, 1]] and
-//!   Q = σ_a² [[Δt⁴/4, Δt³/2], [Δt³/2, Δt²]] ([`predict_state`], [`predict_covariance`]);
+//!   Q = σ_a² [[Δt⁴/4, Δt³/2], [Δt³/2, Δt²]] (`predict_state`, `predict_covariance`);
 //! - update with a position z (H = [1, 0]): innovation y = z − H x⁻, its variance
 //!   S = H P⁻ Hᵀ + σ_z², gain K = P⁻ Hᵀ / S, x = x⁻ + K y, and P = (I − K H) P⁻ (I − K H)ᵀ +
-//!   K σ_z² Kᵀ (Joseph form: stays symmetric positive) ([`innovation`],
-//!   [`innovation_variance`], [`gain`], [`update_state`], [`update_covariance`]).
+//!   K σ_z² Kᵀ (Joseph form: stays symmetric positive) (`innovation`,
+//!   `innovation_variance`, `gain`, `update_state`, `update_covariance`).
 //!
 //! The filter is stateless across cycles: each cycle runs it over the newest `window`
 //! observations (≤ [`crate::capacity::HISTORY`]), starting from the oldest one with velocity
@@ -55,7 +55,7 @@ type State = [f32; 2];
 
 /// The initial covariance: the first position as measured (σ_z²), the velocity unknown
 /// (`initial_speed`²), uncorrelated.
-pub fn initial_covariance(n: &KalmanNoise) -> Cov {
+fn initial_covariance(n: &KalmanNoise) -> Cov {
     [
         [n.position_noise * n.position_noise, 0.0],
         [0.0, n.initial_speed * n.initial_speed],
@@ -63,13 +63,13 @@ pub fn initial_covariance(n: &KalmanNoise) -> Cov {
 }
 
 /// State prediction x⁻ = F x over `dt`: p + v·Δt, v.
-pub fn predict_state(x: State, dt: f32) -> State {
+fn predict_state(x: State, dt: f32) -> State {
     [x[0] + x[1] * dt, x[1]]
 }
 
 /// Covariance prediction P⁻ = F P Fᵀ + Q over `dt`, Q the white-acceleration process noise
 /// σ_a² [[Δt⁴/4, Δt³/2], [Δt³/2, Δt²]].
-pub fn predict_covariance(p: &Cov, dt: f32, accel_noise: f32) -> Cov {
+fn predict_covariance(p: &Cov, dt: f32, accel_noise: f32) -> Cov {
     let q = accel_noise * accel_noise;
     let (dt2, dt3, dt4) = (dt * dt, dt * dt * dt, dt * dt * dt * dt);
     let p00 = p[0][0] + dt * (p[1][0] + p[0][1]) + dt2 * p[1][1] + q * dt4 / 4.0;
@@ -79,27 +79,27 @@ pub fn predict_covariance(p: &Cov, dt: f32, accel_noise: f32) -> Cov {
 }
 
 /// Innovation y = z − H x⁻ (the measured position minus the predicted one).
-pub fn innovation(z: f32, x: State) -> f32 {
+fn innovation(z: f32, x: State) -> f32 {
     z - x[0]
 }
 
 /// Innovation variance S = H P⁻ Hᵀ + σ_z².
-pub fn innovation_variance(p: &Cov, position_noise: f32) -> f32 {
+fn innovation_variance(p: &Cov, position_noise: f32) -> f32 {
     p[0][0] + position_noise * position_noise
 }
 
 /// Kalman gain K = P⁻ Hᵀ / S (for position and velocity).
-pub fn gain(p: &Cov, s: f32) -> [f32; 2] {
+fn gain(p: &Cov, s: f32) -> [f32; 2] {
     [p[0][0] / s, p[1][0] / s]
 }
 
 /// State update x = x⁻ + K y.
-pub fn update_state(x: State, k: [f32; 2], y: f32) -> State {
+fn update_state(x: State, k: [f32; 2], y: f32) -> State {
     [x[0] + k[0] * y, x[1] + k[1] * y]
 }
 
 /// Covariance update in Joseph form, P = (I − K H) P⁻ (I − K H)ᵀ + K σ_z² Kᵀ.
-pub fn update_covariance(p: &Cov, k: [f32; 2], position_noise: f32) -> Cov {
+fn update_covariance(p: &Cov, k: [f32; 2], position_noise: f32) -> Cov {
     let r = position_noise * position_noise;
     // A = I − K H = [[1 − k0, 0], [−k1, 1]].
     let a = [[1.0 - k[0], 0.0], [-k[1], 1.0]];
@@ -125,7 +125,7 @@ pub fn update_covariance(p: &Cov, k: [f32; 2], position_noise: f32) -> Cov {
 }
 
 /// Squared Mahalanobis distance of the 2-D innovation (both axes share S).
-pub fn mahalanobis2(yx: f32, yy: f32, s: f32) -> f32 {
+fn mahalanobis2(yx: f32, yy: f32, s: f32) -> f32 {
     (yx * yx + yy * yy) / s
 }
 

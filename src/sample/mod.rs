@@ -2,7 +2,7 @@
 //! semi-annulus, the five-term cost, selection, and the person-following goal trajectory.
 
 pub mod cost;
-pub mod sobol;
+pub(crate) mod sobol;
 
 use crate::capacity::{MAX_HORIZON, NUM_CANDIDATES};
 use crate::config::{OcclusionStep, PlannerConfig};
