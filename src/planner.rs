@@ -145,31 +145,37 @@ impl Planner {
     }
 
     /// The configuration in use.
+    #[inline]
     pub fn config(&self) -> &PlannerConfig {
         &self.cfg
     }
 
     /// What the last cycle computed.
+    #[inline]
     pub fn diagnostics(&self) -> &Diagnostics {
         &self.diag
     }
 
     /// This cycle's predictions (the full CVM ones, whatever the ablation).
+    #[inline]
     pub fn predictions(&self) -> &Predictions {
         &self.preds
     }
 
     /// This cycle's evaluated candidates.
+    #[inline]
     pub fn sampler(&self) -> &Sampler {
         &self.sampler
     }
 
     /// The MPPI state (nominal sequence, optimal rollout).
+    #[inline]
     pub fn mppi(&self) -> &Mppi {
         &self.mppi
     }
 
     /// The track table.
+    #[inline]
     pub fn tracks(&self) -> &TrackTable {
         &self.tracks
     }

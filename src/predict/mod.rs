@@ -152,7 +152,7 @@ impl Predictions {
 
     /// The same predictions with everyone held still at `path[0]` (the ablation "no
     /// prediction").
-    pub fn freeze(&mut self) {
+    pub(crate) fn freeze(&mut self) {
         let steps = self.steps;
         for p in self.people.iter_mut() {
             p.freeze(steps);
@@ -161,7 +161,7 @@ impl Predictions {
 
     /// Holds person `i` still at `path[0]` with zero velocity (a target being searched
     /// for); out-of-range slots are ignored.
-    pub fn hold(&mut self, i: usize) {
+    pub(crate) fn hold(&mut self, i: usize) {
         let steps = self.steps;
         if let Some(p) = self.people.get_mut(i) {
             p.freeze(steps);

@@ -157,26 +157,31 @@ impl TrackTable {
     }
 
     /// Every track, in insertion order.
+    #[inline]
     pub fn tracks(&self) -> impl Iterator<Item = &Track> {
         self.tracks.iter()
     }
 
     /// Tracks held.
+    #[inline]
     pub fn len(&self) -> usize {
         self.tracks.len()
     }
 
     /// True when no track is held.
+    #[inline]
     pub fn is_empty(&self) -> bool {
         self.tracks.is_empty()
     }
 
     /// The track with `id`.
+    #[inline]
     pub fn get(&self, id: u32) -> Option<&Track> {
         self.tracks.iter().find(|t| t.id == id)
     }
 
     /// Totals since creation.
+    #[inline]
     pub fn stats(&self) -> &TrackStats {
         &self.stats
     }
