@@ -1,7 +1,12 @@
-//! Prediction (paper Sec. III-A): a fixed-capacity track table and the constant-velocity
-//! model, behind the small [`Predictor`] interface so that another model can replace CVM;
-//! optionally corrected for interactions between people ([`interact`]), which needs every
-//! track at once and so runs on the whole [`Predictions`] after the per-track predictor.
+//! Prediction (paper Sec. III-A), once per cycle:
+//!
+//! 1. [`TrackTable::update`] appends the observation to each person's fixed-capacity
+//!    history (a `heapless::HistoryBuf`, oldest first), admitting the nearest when full;
+//! 2. [`Predictions::compute`] runs a [`Predictor`] over every track, one [`Prediction`] per
+//!    person: the constant-velocity model [`ConstantVelocity`] (another model can replace
+//!    it behind the small trait);
+//! 3. optionally [`interact::apply`] corrects the paths for interactions between people,
+//!    which needs every track at once and so runs on the whole [`Predictions`].
 
 mod cvm;
 pub mod interact;
