@@ -330,7 +330,7 @@ fn surrounded_by_pedestrians_on_every_candidate() {
             "{:?}",
             d.choice
         );
-        let rollout = &p.mppi().optimal()[..=cfg.horizon];
+        let rollout = p.mppi().optimal();
         let clearance = people[1..]
             .iter()
             .flat_map(|q| {

@@ -54,7 +54,12 @@ fn wall_run(cfg: PlannerConfig) -> (usize, bool, f32) {
             map: Some(&map),
         });
         let n = cfg.horizon.min(MAX_HORIZON);
-        if crosses(&map, &p.mppi().optimal()[..=n]) {
+        assert_eq!(
+            p.mppi().optimal().len(),
+            n + 1,
+            "the whole horizon's rollout"
+        );
+        if crosses(&map, p.mppi().optimal()) {
             crossing += 1;
         }
         worst = worst.max(p.diagnostics().mppi.optimal_map_cost());

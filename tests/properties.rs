@@ -2,7 +2,6 @@
 
 mod common;
 
-use adap_rpf::capacity::MAX_HORIZON;
 use adap_rpf::sample::cost::{iou, project_cylinder};
 use adap_rpf::{Instant, Observation, PersonObs, Planner, PlannerConfig, Pose2, Status, Vec2};
 use proptest::prelude::*;
@@ -115,7 +114,8 @@ proptest! {
 fn pedestrian_on_the_goal_trajectory_is_avoided() {
     let cfg = PlannerConfig::default();
     let clearance = |p: &Planner, q: Vec2| {
-        p.mppi().optimal()[..=cfg.horizon.min(MAX_HORIZON)]
+        p.mppi()
+            .optimal()
             .iter()
             .map(|s| (Vec2::new(s.x, s.y) - q).norm())
             .fold(f32::MAX, f32::min)
@@ -244,7 +244,8 @@ fn collision_keepout_adds_clearance() {
             &[PersonObs::new(2, spot.x, spot.y)],
             10,
         );
-        p.mppi().optimal()[..=cfg.horizon]
+        p.mppi()
+            .optimal()
             .iter()
             .map(|s| (Vec2::new(s.x, s.y) - spot).norm())
             .fold(f32::MAX, f32::min)

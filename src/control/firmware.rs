@@ -172,7 +172,7 @@ pub fn planning_telemetry(
     t.optimal.clear();
     let m = planner.mppi();
     if d.mppi.steps > 0 {
-        for p in &m.optimal()[..(d.mppi.steps as usize + 1).min(m.optimal().len())] {
+        for p in m.optimal() {
             let _ = t.optimal.push(*p);
         }
     }

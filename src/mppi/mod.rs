@@ -144,11 +144,12 @@ impl Mppi {
         &self.u_w
     }
 
-    /// The optimal (updated nominal) rollout of the last solve, rolled out exactly: poses at
-    /// steps `0..=steps` (`stats().steps`); the rest is stale.
+    /// The optimal (updated nominal) rollout of the last solve, rolled out exactly: the
+    /// poses at steps `0..=stats().steps` (just the default pose before the first solve).
     #[inline]
-    pub fn optimal(&self) -> &[Pose2; MAX_HORIZON + 1] {
-        &self.optimal
+    pub fn optimal(&self) -> &[Pose2] {
+        let steps = (self.stats.steps as usize).min(MAX_HORIZON);
+        &self.optimal[..=steps]
     }
 
     /// Counters and costs of the last solve.

@@ -178,7 +178,7 @@ impl Controller for AdapController {
             point: d.point.map(v2),
             goals: d.goals[..d.steps].iter().map(|&g| v2(g)).collect(),
             rollout: if d.steps > 0 {
-                m.optimal()[..=d.steps]
+                m.optimal()
                     .iter()
                     .map(|p| V2::new(p.x as f64, p.y as f64))
                     .collect()
@@ -293,7 +293,8 @@ impl Tracker {
     }
 
     fn rollout(&self) -> Vec<V2> {
-        self.mppi.optimal()[..=self.steps]
+        self.mppi
+            .optimal()
             .iter()
             .map(|p| V2::new(p.x as f64, p.y as f64))
             .collect()
