@@ -413,7 +413,7 @@ fn run(a: Args) -> Result<ExitCode, String> {
         .then(|| FileMarkStore::new(&cfg.wire.replay_state_file));
     let restored = match &store {
         Some(st) => {
-            let m = st.load()?;
+            let m = st.load().map_err(|e| e.to_string())?;
             match &m {
                 Some(m) => log::info!(
                     "wire: replay marks restored from {}: {:?}",

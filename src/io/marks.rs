@@ -22,6 +22,44 @@ use std::path::{Path, PathBuf};
 const HEADER: &str = "adap-rpf replay marks 1";
 const NAMES: [&str; ACCEPTED_KINDS] = ["tracks", "map", "resume"];
 
+/// Why the marks file was refused at start-up (the firmware then does not start).
+#[derive(Debug)]
+pub enum MarksError {
+    /// It exists but cannot be read.
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// A line is not in the format.
+    Malformed {
+        /// The file.
+        path: PathBuf,
+        /// The first bad line (1-based).
+        line: usize,
+    },
+}
+
+impl std::fmt::Display for MarksError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MarksError::Read { path, source } => {
+                write!(f, "cannot read replay marks {}: {source}", path.display())
+            }
+            MarksError::Malformed { path, line } => write!(
+                f,
+                "replay marks {}: line {line} is malformed (expected the format of \
+                 docs/firmware.md; move the file away only if you know no recorded traffic \
+                 can be replayed)",
+                path.display()
+            ),
+        }
+    }
+}
+
+impl std::error::Error for MarksError {}
+
 /// The marks file.
 #[derive(Debug, Clone)]
 pub struct FileMarkStore {
@@ -51,16 +89,23 @@ impl FileMarkStore {
 
     /// Reads the marks: `Ok(None)` when the file does not exist (first start), an error
     /// naming the file when it exists but is unreadable or malformed.
-    pub fn load(&self) -> Result<Option<SeqMarks>, String> {
-        let p = self.path.display();
+    pub fn load(&self) -> Result<Option<SeqMarks>, MarksError> {
         let text = match std::fs::read_to_string(&self.path) {
             Ok(t) => t,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => return Err(format!("cannot read replay marks {p}: {e}")),
+            Err(source) => {
+                return Err(MarksError::Read {
+                    path: self.path.clone(),
+                    source,
+                })
+            }
         };
         parse(&text)
             .map(Some)
-            .map_err(|line| format!("replay marks {p}: line {line} is malformed (expected the format of docs/firmware.md; move the file away only if you know no recorded traffic can be replayed)"))
+            .map_err(|line| MarksError::Malformed {
+                path: self.path.clone(),
+                line,
+            })
     }
 
     fn write(&self, marks: &SeqMarks) -> std::io::Result<()> {
@@ -174,6 +219,8 @@ mod tests {
         ] {
             std::fs::write(st.path(), bad).unwrap();
             let e = st.load().unwrap_err();
+            assert!(matches!(e, MarksError::Malformed { .. }), "{bad:?}: {e}");
+            let e = e.to_string();
             assert!(e.contains("marks") && e.contains("line"), "{bad:?}: {e}");
         }
         let mut gone = FileMarkStore::new("/nonexistent-dir/marks");
