@@ -495,6 +495,8 @@ pub struct PlannerConfig {
     pub limits: Limits,
     /// Ablation switches.
     pub ablation: Ablation,
+    /// Speed-and-separation guard on the output ([`crate::guard`]).
+    pub guard: crate::guard::GuardConfig,
 }
 
 impl Default for PlannerConfig {
@@ -508,6 +510,7 @@ impl Default for PlannerConfig {
             mppi: MppiConfig::default(),
             limits: Limits::default(),
             ablation: Ablation::default(),
+            guard: crate::guard::GuardConfig::default(),
         }
     }
 }
@@ -590,6 +593,7 @@ impl PlannerConfig {
         c.mppi.target_clearance = 0.8;
         c.mppi.w_target = 4.0;
         c.limits.v_min = 0.0;
+        c.guard.enabled = false;
         // The reference keeps every track ever seen and predicts it from its last
         // observation with its velocity (a lost target stays frozen where it was last
         // seen): no search, no growth, no age limit, no extrapolation of the lag.
@@ -758,7 +762,7 @@ impl PlannerConfig {
         if l.v_min.abs() > 10.0 {
             return out_of_range("limits.v_min");
         }
-        Ok(())
+        self.guard.validate()
     }
 }
 

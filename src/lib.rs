@@ -35,6 +35,7 @@ pub mod config;
 pub mod control;
 pub mod critic;
 pub mod drive;
+pub mod guard;
 #[cfg(feature = "std")]
 pub mod io;
 pub mod math;

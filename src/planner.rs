@@ -81,6 +81,11 @@ pub struct Diagnostics {
     pub candidates_evaluated: u32,
     /// Times the clock went backwards (the track table was reset each time).
     pub time_reversals: u32,
+    /// The speed limit the guard ([`crate::guard`]) computed for this cycle's command, m/s
+    /// (∞ when nobody limits it, the guard is off or MPPI did not run).
+    pub guard_limit: f32,
+    /// MPPI's linear velocity before the guard, m/s.
+    pub unguarded_v: f32,
 }
 
 impl Diagnostics {
@@ -103,6 +108,8 @@ impl Diagnostics {
             mppi: MppiStats::ZERO,
             candidates_evaluated: 0,
             time_reversals: 0,
+            guard_limit: f32::INFINITY,
+            unguarded_v: 0.0,
         }
     }
 }
@@ -199,6 +206,28 @@ impl Planner {
         Output { command, status }
     }
 
+    /// The speed-and-separation guard on `cmd` (when enabled): its linear velocity limited
+    /// so that the robot can stop before reaching anyone tracked ([`crate::guard`]).
+    fn guard(&mut self, robot: &crate::types::Pose2, cmd: Command) -> Command {
+        self.diag.unguarded_v = cmd.v;
+        let g = &self.cfg.guard;
+        if !g.enabled || !cmd.v.is_finite() {
+            return cmd;
+        }
+        let p = &self.preds;
+        let people = (0..p.len).map(|j| (p.path[j][0], p.velocity[j]));
+        let (v, limit) = crate::guard::limit_velocity(
+            g,
+            robot,
+            self.cfg.mppi.body_offset,
+            cmd.v,
+            cmd.omega,
+            people,
+        );
+        self.diag.guard_limit = limit;
+        Command::new(v, cmd.omega)
+    }
+
     /// Runs one planning cycle on `obs`. Bounded work whatever the input; never panics.
     pub fn update(&mut self, obs: &Observation<'_>) -> Output {
         self.diag.time = obs.time;
@@ -207,6 +236,8 @@ impl Planner {
         self.diag.mppi = MppiStats::default();
         self.diag.candidates_evaluated = 0;
         self.diag.steps = 0;
+        self.diag.guard_limit = f32::INFINITY;
+        self.diag.unguarded_v = 0.0;
         if !obs.robot.is_finite() {
             self.mppi.reset();
             return self.finish(Command::ZERO, Status::InvalidInput);
@@ -359,6 +390,7 @@ impl Planner {
             .solve(&cfg, obs.robot, &self.diag.goals, &keepouts);
         drop(keepouts);
         self.diag.mppi = self.mppi.stats;
+        let cmd = self.guard(&obs.robot, cmd);
         self.finish(cmd, status)
     }
 }

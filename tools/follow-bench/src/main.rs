@@ -272,6 +272,14 @@ fn planner_config(a: &Args) -> Result<adap_rpf::PlannerConfig, String> {
             // (body x ∈ [−0.1, 0.6]): robot geometry, so keep-out distances start there.
             let mut c = adap_rpf::PlannerConfig::default();
             c.mppi.body_offset = follow_bench::sim::FOOTPRINT_CENTRE_OFFSET;
+            // The guard's footprint is this robot's box (0.7 × 0.55 m about that centre).
+            let (x0, x1, y0, y1) = follow_bench::geom::FOOTPRINT;
+            c.guard.half_length = ((x1 - x0) / 2.0) as f32;
+            c.guard.half_width = ((y1 - y0) / 2.0) as f32;
+            // This robot brakes to zero within one 0.1 s step (the benchmark's acceleration
+            // rule), i.e. at 20 m/s² from its 2 m/s; the guard assumes 4 m/s², the lowest of
+            // 2, 3, 4, 8 that cost no TSR on the tuning seeds 101 and 202 (docs/crowds.md).
+            c.guard.decel = 4.0;
             c
         }
         Some(p) => {

@@ -1,0 +1,388 @@
+//! Speed-and-separation guard: the last filter on the planner's linear velocity.
+//!
+//! MPPI trades collision risk against goal tracking in a cost; this module is the hard rule
+//! behind it, after ISO/TS 15066's speed-and-separation monitoring (and ISO 13482 for
+//! personal-care robots): whatever the plan, the commanded speed toward a person is limited
+//! so that the robot, reacting one control period later and braking at its deceleration
+//! limit, stops before its footprint reaches that person, while the person walks on toward
+//! it at their observed closing speed. Reversing is judged by the same rule toward the
+//! people behind. Only what the planner was told is used (the track table's current
+//! positions and velocities, an unseen track extrapolated as in the predictions).
+//!
+//! The rule, [`stop_fits`]: the robot keeps its commanded speed `v` for the reaction time
+//! `t_r`, then brakes at `a` to standstill, turning at its commanded rate; during that
+//! motion (sampled every [`SAMPLE_S`]) its footprint must stay `margin` clear of every
+//! person it is moving toward, whether the person keeps walking at their observed velocity
+//! (ISO/TS 15066's S_h = v_h·(T_r + T_s): their own travel toward the robot during its
+//! reaction and stop) or stops as hard as a walker can (a person ahead walking away is
+//! credited with no more than their own stopping distance, as the leading road user in the
+//! RSS safe distance, Shalev-Shwartz et al. 2017). Head-on, this is
+//!
+//! ```text
+//! v·t_r + v²/(2a) + c·(t_r + v/a) ≤ g − margin
+//! ```
+//!
+//! for clearance `g` and closing speed `c`. [`limit_velocity`] finds the largest speed in
+//! the commanded direction for which the stop fits (the command unchanged when it already
+//! does). A person beside or behind the direction of travel, or reaching the robot only
+//! after it has stopped, does not limit it: that contact would be theirs, and a robot that
+//! stops for everyone walking toward it would never move in a crowd.
+//! Allocation-free and bounded: at most [`crate::capacity::MAX_PEOPLE`] people, at most
+//! [`MAX_SAMPLES`] samples per check, 11 checks.
+
+use crate::config::{ConfigError, Problem};
+use crate::types::{Pose2, Vec2};
+use serde::{Deserialize, Serialize};
+
+/// The guard's parameters: the robot's braking and size, the person's size.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GuardConfig {
+    /// Apply the guard (default true).
+    pub enabled: bool,
+    /// Deceleration the base brakes at, m/s² (default 1.0: the firmware's watchdog
+    /// `accel_v`, the rate the Scout Mini is allowed to change speed in normal driving;
+    /// its emergency stop, `stop_decel_v` 2.0, is faster).
+    pub decel: f32,
+    /// Reaction time: from the observation to the base starting to brake, s (default 0.1,
+    /// one control period: the command computed now takes effect in the next period).
+    pub reaction_s: f32,
+    /// Clearance kept at standstill, m (default 0.1: the detector's position noise σ
+    /// 0.1 m, ISO/TS 15066's intrusion and uncertainty allowance C).
+    pub margin: f32,
+    /// Hardest deceleration assumed of a person walking away, m/s² (default 3.0: a walker
+    /// stops from 1.5 m/s within about one step, 0.5 s); 0 = no credit for walking away.
+    pub person_decel: f32,
+    /// Radius of a person's disc, m (default 0.3: half a large adult's shoulder breadth
+    /// plus arm swing; the benchmarks' person radius).
+    pub person_radius: f32,
+    /// Half the footprint's length, from its centre (`mppi.body_offset` ahead of the pose
+    /// origin) to its front and rear edge, m (default 0.306: the Scout Mini is 0.612 m long).
+    pub half_length: f32,
+    /// Half the footprint's width, m (default 0.29: the Scout Mini is 0.580 m wide).
+    pub half_width: f32,
+}
+
+impl Default for GuardConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            decel: 1.0,
+            reaction_s: 0.1,
+            margin: 0.1,
+            person_decel: 3.0,
+            person_radius: 0.3,
+            half_length: 0.306,
+            half_width: 0.29,
+        }
+    }
+}
+
+impl GuardConfig {
+    /// Checks every field (names them `guard.*`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let fields = [
+            ("guard.decel", self.decel, true, 100.0),
+            ("guard.reaction_s", self.reaction_s, false, 10.0),
+            ("guard.margin", self.margin, false, 10.0),
+            ("guard.person_decel", self.person_decel, false, 100.0),
+            ("guard.person_radius", self.person_radius, false, 10.0),
+            ("guard.half_length", self.half_length, false, 10.0),
+            ("guard.half_width", self.half_width, false, 10.0),
+        ];
+        for (field, x, strictly, max) in fields {
+            let problem = if !x.is_finite() {
+                Some(Problem::NotFinite)
+            } else if strictly && !(x > 0.0) {
+                Some(Problem::NotPositive)
+            } else if x < 0.0 {
+                Some(Problem::Negative)
+            } else if x > max {
+                Some(Problem::TooLarge)
+            } else {
+                None
+            };
+            if let Some(problem) = problem {
+                return Err(ConfigError { field, problem });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Distance the robot travels from speed `v` ≥ 0 to standstill: `v·t_r` while it reacts,
+/// then `v²/(2a)` braking at `decel`, m.
+pub fn stop_distance(v: f32, decel: f32, reaction_s: f32) -> f32 {
+    v * reaction_s + v * v / (2.0 * decel)
+}
+
+/// Clearance between the footprint (a box of half-sizes `half_length` × `half_width`
+/// centred at the origin of `rel`'s frame, x forward) and a person's disc at `rel`, m
+/// (negative when they overlap: the disc's centre inside the box gives −radius).
+pub fn footprint_gap(rel: Vec2, cfg: &GuardConfig) -> f32 {
+    let dx = (rel.x.abs() - cfg.half_length).max(0.0);
+    let dy = (rel.y.abs() - cfg.half_width).max(0.0);
+    libm::sqrtf(dx * dx + dy * dy) - cfg.person_radius
+}
+
+/// Where a person at `p` walking at `vel` is after `t` seconds if they keep walking
+/// (`stopping` false) or stop as hard as a walker can (`stopping` true: decelerating along
+/// their velocity at `person_decel`, then standing).
+pub fn person_at(p: Vec2, vel: Vec2, t: f32, stopping: bool, cfg: &GuardConfig) -> Vec2 {
+    if !stopping || !(cfg.person_decel > 0.0) {
+        return p + vel * t;
+    }
+    let speed = libm::sqrtf(vel.x * vel.x + vel.y * vel.y);
+    if !(speed > 0.0) {
+        return p;
+    }
+    let t_stop = speed / cfg.person_decel;
+    let tt = t.min(t_stop);
+    // Distance covered: speed·tt − b·tt²/2, along the unit velocity.
+    p + vel * (tt - cfg.person_decel * tt * tt / (2.0 * speed))
+}
+
+/// Time sampling of the braking check, s: half a planning step of 0.1 s, so that a head-on
+/// approach at 3.5 m/s moves 0.18 m between samples, less than the footprint's half-width.
+pub const SAMPLE_S: f32 = 0.05;
+
+/// Most samples of one braking check (a stop from 10 m/s at 0.1 m/s² would be longer; the
+/// check then ends at this many samples, 20 s).
+pub const MAX_SAMPLES: usize = 400;
+
+/// Up to this many people enter one check (the track table's capacity).
+const CAP: usize = crate::capacity::MAX_PEOPLE;
+
+/// Does the stop from speed `v` (signed: its sign is the direction of travel) turning at
+/// `omega` fit? The robot, from `pose` with its footprint centre `body_offset` ahead,
+/// keeps `v` for `reaction_s`, then brakes at `decel` to standstill (turning at `omega`
+/// while it moves); every `SAMPLE_S` of that motion, each person it is moving toward
+/// (ahead of the footprint centre in the direction of travel) must be at least `margin`
+/// from the footprint, whether they keep walking at their velocity or stop
+/// ([`person_at`]). People it moves away from, and anyone after the robot has stopped,
+/// do not count: that contact would be theirs.
+pub fn stop_fits(
+    cfg: &GuardConfig,
+    pose: &Pose2,
+    body_offset: f32,
+    v: f32,
+    omega: f32,
+    people: &[(Vec2, Vec2)],
+) -> bool {
+    let speed = v.abs();
+    if !(speed > 0.0) {
+        return true;
+    }
+    let dir = if v < 0.0 { -1.0 } else { 1.0 };
+    let omega = if omega.is_finite() { omega } else { 0.0 };
+    let t_stop = cfg.reaction_s + speed / cfg.decel;
+    let mut theta = pose.theta;
+    let mut pos = Vec2::new(pose.x, pose.y);
+    let mut t = 0.0f32;
+    for _ in 0..MAX_SAMPLES {
+        if !(t < t_stop) {
+            break;
+        }
+        let t1 = (t + SAMPLE_S).min(t_stop);
+        // Mean speed over [t, t1] of the profile v (t < t_r), v − a·(t − t_r) (braking).
+        let sp = |t: f32| {
+            if t <= cfg.reaction_s {
+                speed
+            } else {
+                (speed - cfg.decel * (t - cfg.reaction_s)).max(0.0)
+            }
+        };
+        let ds = 0.5 * (sp(t) + sp(t1)) * (t1 - t);
+        let mid = theta + 0.5 * omega * (t1 - t);
+        pos += Vec2::new(libm::cosf(mid), libm::sinf(mid)) * (dir * ds);
+        theta += omega * (t1 - t);
+        t = t1;
+        let (sin, cos) = (libm::sinf(theta), libm::cosf(theta));
+        let centre = pos + Vec2::new(cos, sin) * body_offset;
+        for &(p, vel) in people {
+            for stopping in [false, true] {
+                let w = person_at(p, vel, t, stopping, cfg) - centre;
+                let rel = Vec2::new(w.x * cos + w.y * sin, -w.x * sin + w.y * cos);
+                if !(dir * rel.x > 0.0) {
+                    continue;
+                }
+                if footprint_gap(rel, cfg) < cfg.margin {
+                    return false;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// `v` limited so that [`stop_fits`] (the largest such speed, same sign, to 1/1024 of
+/// `|v|` by bisection); unchanged when its stop already fits. Returns the velocity and the
+/// limit (∞ when `v` was not limited). Non-finite people are ignored; at most
+/// [`crate::capacity::MAX_PEOPLE`] are considered (the first ones).
+pub fn limit_velocity(
+    cfg: &GuardConfig,
+    pose: &Pose2,
+    body_offset: f32,
+    v: f32,
+    omega: f32,
+    people: impl Iterator<Item = (Vec2, Vec2)>,
+) -> (f32, f32) {
+    if !(v.abs() > 0.0) || !v.is_finite() {
+        return (v, f32::INFINITY);
+    }
+    // Only people who could be reached within the stop: robot travel plus their walk.
+    let t_stop = cfg.reaction_s + v.abs() / cfg.decel;
+    let reach = stop_distance(v.abs(), cfg.decel, cfg.reaction_s)
+        + libm::sqrtf(cfg.half_length * cfg.half_length + cfg.half_width * cfg.half_width)
+        + body_offset.abs()
+        + cfg.person_radius
+        + cfg.margin;
+    let mut near: [(Vec2, Vec2); CAP] = [(Vec2::zeros(), Vec2::zeros()); CAP];
+    let mut n = 0;
+    let origin = Vec2::new(pose.x, pose.y);
+    for (p, vel) in people {
+        if n == CAP {
+            break;
+        }
+        if !(p.x.is_finite() && p.y.is_finite()) {
+            continue;
+        }
+        let vel = if vel.x.is_finite() && vel.y.is_finite() {
+            vel
+        } else {
+            Vec2::zeros()
+        };
+        if (p - origin).norm() > reach + vel.norm() * t_stop {
+            continue;
+        }
+        near[n] = (p, vel);
+        n += 1;
+    }
+    let near = &near[..n];
+    if stop_fits(cfg, pose, body_offset, v, omega, near) {
+        return (v, f32::INFINITY);
+    }
+    let (mut lo, mut hi) = (0.0f32, v.abs());
+    for _ in 0..10 {
+        let mid = 0.5 * (lo + hi);
+        if stop_fits(cfg, pose, body_offset, v.signum() * mid, omega, near) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (v.signum() * lo, lo)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose() -> Pose2 {
+        Pose2::new(0.0, 0.0, 0.0)
+    }
+
+    fn one(p: (f32, f32), v: (f32, f32)) -> impl Iterator<Item = (Vec2, Vec2)> {
+        core::iter::once((Vec2::new(p.0, p.1), Vec2::new(v.0, v.1)))
+    }
+
+    fn lim(v: f32, p: (f32, f32), vel: (f32, f32)) -> f32 {
+        limit_velocity(&GuardConfig::default(), &pose(), 0.0, v, 0.0, one(p, vel)).0
+    }
+
+    #[test]
+    fn head_on_pedestrian_caps_the_command_so_the_stop_fits() {
+        let cfg = GuardConfig::default();
+        // A person 3 m ahead walking toward the robot at 1.2 m/s; the planner asks 2 m/s.
+        let (v, limit) = limit_velocity(&cfg, &pose(), 0.0, 2.0, 0.0, one((3.0, 0.0), (-1.2, 0.0)));
+        assert!(v < 2.0 && v > 0.1, "capped, not stopped: {v}");
+        assert_eq!(v, limit);
+        // The closed form: robot's stop plus the person's walk in the same time.
+        let gap = 3.0 - cfg.half_length - cfg.person_radius - cfg.margin;
+        let need = |v: f32| {
+            stop_distance(v, cfg.decel, cfg.reaction_s) + 1.2 * (cfg.reaction_s + v / cfg.decel)
+        };
+        assert!(need(v) <= gap + 1e-3, "the stop fits: {} <= {gap}", need(v));
+        assert!(need(v + 0.05) > gap, "and not much more: {v}");
+        // Standing still, the same person 3 m ahead allows more.
+        let still = lim(2.0, (3.0, 0.0), (0.0, 0.0));
+        assert!(still > v, "{still} > {v}");
+        // Close and closing fast: no forward motion at all.
+        assert_eq!(lim(1.0, (0.8, 0.0), (-1.5, 0.0)), 0.0);
+    }
+
+    #[test]
+    fn clear_path_leaves_the_command_unchanged() {
+        let cfg = GuardConfig::default();
+        let (v, limit) = limit_velocity(&cfg, &pose(), 0.0, 1.7, 0.3, core::iter::empty());
+        assert_eq!((v, limit), (1.7, f32::INFINITY));
+        // Far ahead, behind while driving forward, beside: unchanged.
+        assert_eq!(lim(2.0, (10.0, 0.0), (0.0, 0.0)), 2.0);
+        assert_eq!(lim(2.0, (-0.7, 0.0), (1.0, 0.0)), 2.0);
+        assert_eq!(lim(2.0, (0.0, 0.8), (0.0, 0.0)), 2.0);
+        // Crossing ahead, gone before the robot gets there: unchanged.
+        assert_eq!(lim(1.0, (1.5, -1.0), (0.0, -1.5)), 1.0);
+        // Rotated pose: a person in the world's +y is ahead of a robot facing +y.
+        let p = Pose2::new(0.0, 0.0, core::f32::consts::FRAC_PI_2);
+        assert!(limit_velocity(&cfg, &p, 0.0, 2.0, 0.0, one((0.0, 1.5), (0.0, 0.0))).0 < 2.0);
+        assert_eq!(
+            limit_velocity(&cfg, &p, 0.0, 2.0, 0.0, one((1.5, 0.0), (0.0, 0.0))).0,
+            2.0
+        );
+    }
+
+    #[test]
+    fn someone_walking_away_is_credited_only_with_their_own_stop() {
+        // Following someone 2 m ahead: walking away at 1.5 m/s allows more than standing,
+        // but no more than if they stopped hard.
+        let standing = lim(2.0, (2.0, 0.0), (0.0, 0.0));
+        let leaving = lim(2.0, (2.0, 0.0), (1.5, 0.0));
+        assert!(leaving > standing, "{leaving} > {standing}");
+        let cfg = GuardConfig::default();
+        let gap = 2.0 - cfg.half_length - cfg.person_radius - cfg.margin;
+        let credit = 1.5 * 1.5 / (2.0 * cfg.person_decel);
+        assert!(stop_distance(leaving, cfg.decel, cfg.reaction_s) <= gap + credit + 1e-3);
+    }
+
+    #[test]
+    fn reversing_into_someone_behind_is_refused() {
+        // Someone 0.7 m behind the footprint centre (0.094 m from its rear edge's disc).
+        assert_eq!(lim(-0.5, (-0.7, 0.1), (0.0, 0.0)), 0.0, "reverse refused");
+        // The same person does not hold back forward motion.
+        assert_eq!(lim(0.5, (-0.7, 0.1), (0.0, 0.0)), 0.5);
+        // With the space behind clear, reversing is allowed.
+        assert_eq!(lim(-0.5, (-4.0, 0.0), (0.0, 0.0)), -0.5);
+    }
+
+    #[test]
+    fn footprint_offset_and_turning_are_modelled() {
+        let cfg = GuardConfig::default();
+        // With the footprint centre 0.25 m ahead the person is nearer: a lower limit.
+        let a = limit_velocity(&cfg, &pose(), 0.0, 2.0, 0.0, one((1.6, 0.0), (0.0, 0.0))).0;
+        let b = limit_velocity(&cfg, &pose(), 0.25, 2.0, 0.0, one((1.6, 0.0), (0.0, 0.0))).0;
+        assert!(b < a, "{b} < {a}");
+        // Turning left toward someone ahead-left limits more than driving straight past.
+        let straight = limit_velocity(&cfg, &pose(), 0.0, 2.0, 0.0, one((1.5, 0.9), (0.0, 0.0))).0;
+        let turning = limit_velocity(&cfg, &pose(), 0.0, 2.0, 1.0, one((1.5, 0.9), (0.0, 0.0))).0;
+        assert!(turning < straight, "{turning} < {straight}");
+    }
+
+    #[test]
+    fn bad_input_is_ignored_and_bad_config_named() {
+        let cfg = GuardConfig::default();
+        assert_eq!(lim(1.0, (f32::NAN, 0.0), (0.0, 0.0)), 1.0);
+        // A NaN velocity counts as standing: the same limit as for a standing person.
+        assert_eq!(
+            lim(1.0, (1.0, 0.0), (f32::NAN, 0.0)),
+            lim(1.0, (1.0, 0.0), (0.0, 0.0))
+        );
+        assert!(lim(1.0, (1.0, 0.0), (0.0, 0.0)) < 1.0);
+        let mut c = cfg;
+        c.decel = 0.0;
+        assert_eq!(c.validate().unwrap_err().field, "guard.decel");
+        c = cfg;
+        c.margin = -1.0;
+        assert_eq!(c.validate().unwrap_err().problem, Problem::Negative);
+        cfg.validate().unwrap();
+    }
+}
