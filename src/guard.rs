@@ -28,7 +28,7 @@
 //! after it has stopped, does not limit it: that contact would be theirs, and a robot that
 //! stops for everyone walking toward it would never move in a crowd.
 //! Allocation-free and bounded: at most [`crate::capacity::MAX_PEOPLE`] people, at most
-//! [`MAX_SAMPLES`] samples per check, 11 checks.
+//! [`MAX_SAMPLES`] samples per check, 1 + [`BISECTIONS`] checks.
 
 use crate::config::{ConfigError, Problem};
 use crate::types::{Pose2, Vec2};
@@ -150,6 +150,9 @@ pub const SAMPLE_S: f32 = 0.05;
 /// check then ends at this many samples, 20 s).
 pub const MAX_SAMPLES: usize = 400;
 
+/// Bisection steps of [`limit_velocity`] (7: to 1/128 of the command's speed).
+pub const BISECTIONS: usize = 7;
+
 /// Up to this many people enter one check (the track table's capacity).
 const CAP: usize = crate::capacity::MAX_PEOPLE;
 
@@ -215,8 +218,8 @@ pub fn stop_fits(
     true
 }
 
-/// `v` limited so that [`stop_fits`] (the largest such speed, same sign, to 1/1024 of
-/// `|v|` by bisection); unchanged when its stop already fits. Returns the velocity and the
+/// `v` limited so that [`stop_fits`] (the largest such speed, same sign, to 1/128 of
+/// `|v|` by bisection: 0.016 m/s at 2 m/s); unchanged when its stop already fits. Returns the velocity and the
 /// limit (∞ when `v` was not limited). Non-finite people are ignored; at most
 /// [`crate::capacity::MAX_PEOPLE`] are considered (the first ones).
 pub fn limit_velocity(
@@ -263,7 +266,7 @@ pub fn limit_velocity(
         return (v, f32::INFINITY);
     }
     let (mut lo, mut hi) = (0.0f32, v.abs());
-    for _ in 0..10 {
+    for _ in 0..BISECTIONS {
         let mid = 0.5 * (lo + hi);
         if stop_fits(cfg, pose, body_offset, v.signum() * mid, omega, near) {
             lo = mid;
