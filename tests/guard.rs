@@ -1,0 +1,113 @@
+//! The speed-and-separation guard (`src/guard.rs`) in the planner's loop: it acts on the
+//! command MPPI produced, and only when the stop would not fit.
+
+use adap_rpf::guard::stop_fits;
+use adap_rpf::{Instant, Observation, PersonObs, Planner, PlannerConfig, Pose2, Vec2};
+
+fn planner(guard: bool, blind: bool) -> Box<Planner> {
+    let mut c = PlannerConfig::default();
+    c.guard.enabled = guard;
+    // Nearly straight motion, so that the scenes below stay head-on.
+    c.limits.omega_min = -0.05;
+    c.limits.omega_max = 0.05;
+    if blind {
+        // MPPI ignores pedestrians: the guard is all that keeps the robot from them.
+        c.mppi.w_enc = 0.0;
+        c.mppi.w_collision = 0.0;
+    }
+    Box::new(Planner::new(c).unwrap())
+}
+
+/// Runs `cycles` cycles of a static robot at the origin facing +x among people given as
+/// (id, position at t = 0, velocity); returns the last output and the planner.
+fn run(
+    guard: bool,
+    blind: bool,
+    people: &[(u32, [f32; 2], [f32; 2])],
+    cycles: i64,
+) -> (adap_rpf::Output, Box<Planner>) {
+    let mut p = planner(guard, blind);
+    let robot = Pose2::new(0.0, 0.0, 0.0);
+    let mut out = None;
+    for k in 0..cycles {
+        let t = 0.1 * k as f32;
+        let obs: Vec<PersonObs> = people
+            .iter()
+            .map(|&(id, x, v)| PersonObs::new(id, x[0] + v[0] * t, x[1] + v[1] * t))
+            .collect();
+        out = Some(p.update(&Observation {
+            time: Instant::from_millis(k * 100),
+            robot,
+            target_id: Some(1),
+            people: &obs,
+            map: None,
+        }));
+    }
+    (out.unwrap(), p)
+}
+
+/// A target walking away 5 m ahead and a pedestrian walking head-on at the robot between
+/// them, MPPI blind to pedestrians: it wants to close the gap, the guard caps the speed so
+/// that the stop fits, and without it the command is faster.
+#[test]
+fn head_on_pedestrian_between_robot_and_target_caps_the_speed() {
+    let people = [(1, [5.0, 0.0], [1.2, 0.0]), (2, [2.8, 0.05], [-0.5, 0.0])];
+    let (on, p) = run(true, true, &people, 8);
+    let (off, _) = run(false, true, &people, 8);
+    let d = p.diagnostics();
+    println!(
+        "guard on v {:.2} (MPPI {:.2}, limit {:.2}); off v {:.2}",
+        on.command.v, d.unguarded_v, d.guard_limit, off.command.v
+    );
+    assert!(on.command.v < d.unguarded_v, "the guard acted");
+    assert!(
+        on.command.v < off.command.v,
+        "slower than without the guard"
+    );
+    let preds = p.predictions();
+    let near: Vec<(Vec2, Vec2)> = (0..preds.len)
+        .map(|j| (preds.path[j][0], preds.velocity[j]))
+        .collect();
+    let g = &p.config().guard;
+    let robot = Pose2::new(0.0, 0.0, 0.0);
+    assert!(stop_fits(
+        g,
+        &robot,
+        0.0,
+        on.command.v,
+        on.command.omega,
+        &near
+    ));
+    assert!(!stop_fits(
+        g,
+        &robot,
+        0.0,
+        d.unguarded_v,
+        on.command.omega,
+        &near
+    ));
+}
+
+/// The target walks slowly toward the robot from 1 m ahead (inside its keep-clear zone), so
+/// MPPI (blind to pedestrians) backs away; with someone standing right behind the robot the
+/// guard refuses to reverse (0.09 m from its rear, less than the stop margin).
+#[test]
+fn backing_away_from_the_target_into_someone_behind_is_refused() {
+    let people = [(1, [1.0, 0.0], [-0.3, 0.0]), (2, [-0.7, 0.0], [0.0, 0.0])];
+    let (off, _) = run(false, true, &people, 6);
+    assert!(
+        off.command.v < -0.05,
+        "without the guard MPPI reverses: {:?}",
+        off.command
+    );
+    let (on, _) = run(true, true, &people, 6);
+    assert!(on.command.v >= 0.0, "reversing refused: {:?}", on.command);
+    // With the space behind clear, the guard lets it back away.
+    let clear = [(1, [1.0, 0.0], [-0.3, 0.0]), (2, [-4.0, 2.0], [0.0, 0.0])];
+    let (on, _) = run(true, true, &clear, 6);
+    assert!(
+        on.command.v < -0.05,
+        "backs away when clear: {:?}",
+        on.command
+    );
+}
