@@ -250,7 +250,8 @@ impl Tracker {
 
     /// Tracks `self.goals` with MPPI, keeping clear of the pedestrians and the target with
     /// the same keep-outs the planner builds (encroachment, target clearance and, when
-    /// configured, the steeper collision keep-out around everyone).
+    /// configured, the steeper collision keep-out around everyone), and the planner's
+    /// speed-and-separation guard on the command.
     fn solve(&mut self, robot: Pose2) -> Command {
         let cfg = self.cfg;
         self.steps = cfg.horizon;
@@ -288,7 +289,24 @@ impl Tracker {
                 ));
             }
         }
-        self.mppi.solve(&cfg, robot, &self.goals, &keep)
+        let cmd = self.mppi.solve(&cfg, robot, &self.goals, &keep);
+        drop(keep);
+        // The same speed-and-separation guard as the planner's (`adap_rpf::guard`): a
+        // safety layer of the robot, not part of either method.
+        if !cfg.guard.enabled {
+            return cmd;
+        }
+        let p = &self.preds;
+        let people = (0..p.len).map(|j| (p.path[j][0], p.velocity[j]));
+        let (v, _) = adap_rpf::guard::limit_velocity(
+            &cfg.guard,
+            &robot,
+            m.body_offset,
+            cmd.v,
+            cmd.omega,
+            people,
+        );
+        Command::new(v, cmd.omega)
     }
 
     fn rollout(&self) -> Vec<V2> {
