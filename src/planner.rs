@@ -207,8 +207,11 @@ impl Planner {
     }
 
     /// The speed-and-separation guard on `cmd` (when enabled): its linear velocity limited
-    /// so that the robot can stop before reaching anyone tracked ([`crate::guard`]).
-    fn guard(&mut self, robot: &crate::types::Pose2, cmd: Command) -> Command {
+    /// so that the robot can stop before reaching anyone tracked ([`crate::guard`]). With an
+    /// acceleration bound (`limits.accel_v`), it brakes from `start` (the velocity this
+    /// cycle's rollouts started from) at most at that bound, and the next cycle's rollouts
+    /// start from the guarded command, so consecutive outputs keep the bound.
+    fn guard(&mut self, robot: &crate::types::Pose2, start: Command, cmd: Command) -> Command {
         self.diag.unguarded_v = cmd.v;
         let g = &self.cfg.guard;
         if !g.enabled || !cmd.v.is_finite() {
@@ -216,7 +219,7 @@ impl Planner {
         }
         let p = &self.preds;
         let people = (0..p.len).map(|j| (p.path[j][0], p.velocity[j]));
-        let (v, limit) = crate::guard::limit_velocity(
+        let (mut v, limit) = crate::guard::limit_velocity(
             g,
             robot,
             self.cfg.mppi.body_offset,
@@ -225,7 +228,18 @@ impl Planner {
             people,
         );
         self.diag.guard_limit = limit;
-        Command::new(v, cmd.omega)
+        let a = self.cfg.limits.accel_v;
+        if a > 0.0 && start.v * cmd.v > 0.0 {
+            let floor = start.v.abs() - a * self.cfg.dt;
+            if v.abs() < floor {
+                v = cmd.v.signum() * floor.min(cmd.v.abs());
+            }
+        }
+        let out = Command::new(v, cmd.omega);
+        if v != cmd.v {
+            self.mppi.set_current(out);
+        }
+        out
     }
 
     /// Runs one planning cycle on `obs`. Bounded work whatever the input; never panics.
@@ -385,12 +399,13 @@ impl Planner {
                 critic,
             });
         }
+        let start = self.mppi.current();
         let cmd = self
             .mppi
             .solve(&cfg, obs.robot, &self.diag.goals, &keepouts);
         drop(keepouts);
         self.diag.mppi = self.mppi.stats;
-        let cmd = self.guard(&obs.robot, cmd);
+        let cmd = self.guard(&obs.robot, start, cmd);
         self.finish(cmd, status)
     }
 }

@@ -139,6 +139,12 @@ impl Mppi {
         self.warm = false;
     }
 
+    /// The (v, ω) the next solve starts from under an acceleration bound (its own last
+    /// output, or the velocity given to [`Mppi::set_current`]).
+    pub fn current(&self) -> Command {
+        self.current
+    }
+
     /// Tells the controller the robot's measured velocity (for example from odometry),
     /// which the next solve starts from when acceleration is bounded.
     pub fn set_current(&mut self, velocity: Command) {
