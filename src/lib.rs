@@ -44,6 +44,7 @@ pub mod config;
 pub mod control;
 pub mod critic;
 pub mod drive;
+pub mod guard;
 #[cfg(feature = "std")]
 pub mod io;
 pub mod math;
@@ -58,4 +59,4 @@ pub mod wire;
 
 pub use config::{ConfigError, PlannerConfig};
 pub use planner::{Diagnostics, Output, Planner, Status};
-pub use types::{Command, Instant, LocalMap, Millis, Observation, PersonObs, Pose2, Vec2};
+pub use types::{Command, Instant, LocalMap, Millis, Observation, People, PersonObs, Pose2, Vec2};

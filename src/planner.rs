@@ -81,6 +81,11 @@ pub struct Diagnostics {
     pub candidates_evaluated: u32,
     /// Times the clock went backwards (the track table was reset each time).
     pub time_reversals: u32,
+    /// The speed limit the guard ([`crate::guard`]) computed for this cycle's command, m/s
+    /// (∞ when nobody limits it, the guard is off or MPPI did not run).
+    pub guard_limit: f32,
+    /// MPPI's linear velocity before the guard, m/s.
+    pub unguarded_v: f32,
 }
 
 impl Diagnostics {
@@ -103,6 +108,8 @@ impl Diagnostics {
             mppi: MppiStats::ZERO,
             candidates_evaluated: 0,
             time_reversals: 0,
+            guard_limit: f32::INFINITY,
+            unguarded_v: 0.0,
         }
     }
 }
@@ -205,6 +212,42 @@ impl Planner {
         Output { command, status }
     }
 
+    /// The speed-and-separation guard on `cmd` (when enabled): its linear velocity limited
+    /// so that the robot can stop before reaching anyone tracked ([`crate::guard`]). With an
+    /// acceleration bound (`limits.accel_v`), it brakes from `start` (the velocity this
+    /// cycle's rollouts started from) at most at that bound, and the next cycle's rollouts
+    /// start from the guarded command, so consecutive outputs keep the bound.
+    fn guard(&mut self, robot: &crate::types::Pose2, start: Command, cmd: Command) -> Command {
+        self.diag.unguarded_v = cmd.v;
+        let g = &self.cfg.guard;
+        if !g.enabled || !cmd.v.is_finite() {
+            return cmd;
+        }
+        let p = &self.preds;
+        let people = p.iter().map(|q| (q.path[0], q.velocity));
+        let (mut v, limit) = crate::guard::limit_velocity(
+            g,
+            robot,
+            self.cfg.mppi.body_offset,
+            cmd.v,
+            cmd.omega,
+            people,
+        );
+        self.diag.guard_limit = limit;
+        let a = self.cfg.limits.accel_v;
+        if a > 0.0 && start.v * cmd.v > 0.0 {
+            let floor = start.v.abs() - a * self.cfg.dt();
+            if v.abs() < floor {
+                v = cmd.v.signum() * floor.min(cmd.v.abs());
+            }
+        }
+        let out = Command::new(v, cmd.omega);
+        if v != cmd.v {
+            self.mppi.set_current(out);
+        }
+        out
+    }
+
     /// Runs one planning cycle on `obs`. Bounded work whatever the input; never panics.
     pub fn update(&mut self, obs: &Observation<'_>) -> Output {
         self.diag.time = obs.time;
@@ -213,6 +256,8 @@ impl Planner {
         self.diag.mppi = MppiStats::default();
         self.diag.candidates_evaluated = 0;
         self.diag.steps = 0;
+        self.diag.guard_limit = f32::INFINITY;
+        self.diag.unguarded_v = 0.0;
         if !obs.robot.is_finite() {
             self.mppi.reset();
             return self.finish(Command::ZERO, Status::InvalidInput);
@@ -356,11 +401,13 @@ impl Planner {
                 critic,
             });
         }
+        let start = self.mppi.current();
         let cmd = self
             .mppi
             .solve(&cfg, obs.robot, &self.diag.goals, &keepouts);
         drop(keepouts);
         self.diag.mppi = *self.mppi.stats();
+        let cmd = self.guard(&obs.robot, start, cmd);
         self.finish(cmd, status)
     }
 }

@@ -1,6 +1,6 @@
 //! Plain data types shared by the pipeline: time, poses, observations, commands.
 
-use crate::capacity::{MAP_BYTES, MAP_SIDE};
+use crate::capacity::{MAP_BYTES, MAP_SIDE, MAX_PEOPLE};
 use serde::{Deserialize, Serialize};
 
 /// A 2-D vector in the world (tracking) frame, metres.
@@ -133,6 +133,9 @@ impl Pose2 {
         self.x.is_finite() && self.y.is_finite() && self.theta.is_finite()
     }
 }
+
+/// The people of one observation, at most [`MAX_PEOPLE`] (the capacity is the type's).
+pub type People = heapless::Vec<PersonObs, MAX_PEOPLE>;
 
 /// One tracked person in one observation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

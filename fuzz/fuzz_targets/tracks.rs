@@ -4,7 +4,7 @@
 
 use adap_rpf::capacity::MAX_PEOPLE;
 use adap_rpf::wire::TrackMsg;
-use adap_rpf::PersonObs;
+use adap_rpf::People;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
@@ -20,7 +20,7 @@ fuzz_target!(|data: &[u8]| {
             assert!((0.0..=1.0).contains(&c));
         }
     }
-    let mut out = heapless::Vec::<PersonObs, MAX_PEOPLE>::new();
+    let mut out = People::new();
     let n = m.people(0.5, &mut out);
     assert!(n <= m.tracks.len() && n == out.len());
     assert!(out.iter().all(|p| p.x.is_finite() && p.y.is_finite()));

@@ -12,10 +12,9 @@
 
 use super::schedule::{Release, ReleaseGate, Scheduler, TickEvents, TimingConfig};
 use super::transport::{CanBus, Datagrams};
-use crate::capacity::MAX_PEOPLE;
 use crate::drive::{ControlState, DeadReckoning, DriveConfig, Driver, FrameQueue};
 use crate::planner::{Output, Planner, Status};
-use crate::types::{Command, Instant, LocalMap, Millis, Observation, PersonObs, Pose2};
+use crate::types::{Command, Instant, LocalMap, Millis, Observation, People, Pose2};
 use crate::watchdog::{Inputs, ResumeOutcome, Watchdog, WatchdogConfig};
 use crate::wire::auth::AllowList;
 use crate::wire::packet::emit;
@@ -83,7 +82,7 @@ pub struct PlanRequest {
     /// Target id.
     pub target_id: Option<u32>,
     /// The people the planner is told about.
-    pub people: heapless::Vec<PersonObs, MAX_PEOPLE>,
+    pub people: People,
     /// The local map, when a fresh one is present.
     pub map: Option<LocalMap>,
 }
@@ -97,7 +96,7 @@ impl PlanRequest {
             time: Instant::from_micros(0),
             robot: Pose2::new(0.0, 0.0, 0.0),
             target_id: None,
-            people: heapless::Vec::new(),
+            people: People::new(),
             map: None,
         }
     }

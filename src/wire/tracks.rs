@@ -3,7 +3,7 @@
 
 use super::{all_finite, decode_body, encode_body, BodyError};
 use crate::capacity::MAX_PEOPLE;
-use crate::types::{PersonObs, Pose2};
+use crate::types::{People, PersonObs, Pose2};
 use serde::{Deserialize, Serialize};
 
 /// One tracked person as sent on the wire.
@@ -96,11 +96,7 @@ impl TrackMsg {
     /// Replaces `out` with the tracks whose confidence is at least `min_confidence` (a
     /// track without a confidence always qualifies), as planner observations; returns how
     /// many (it cannot overflow: both hold [`MAX_PEOPLE`]).
-    pub fn people(
-        &self,
-        min_confidence: f32,
-        out: &mut heapless::Vec<PersonObs, MAX_PEOPLE>,
-    ) -> usize {
+    pub fn people(&self, min_confidence: f32, out: &mut People) -> usize {
         out.clear();
         for t in &self.tracks {
             if t.confidence.is_none_or(|c| c >= min_confidence) {
@@ -154,7 +150,7 @@ mod tests {
         assert_eq!(n, 26 + 2 + 8 + 1 + 8 + 1 + 4);
         assert_eq!(TrackMsg::parse(b).unwrap(), m);
         assert_eq!(m.target().map(|t| t.id), Some(7));
-        let mut out = heapless::Vec::new();
+        let mut out = People::new();
         assert_eq!(m.people(0.5, &mut out), 1);
         assert_eq!(m.people(0.1, &mut out), 2);
         assert_eq!(out[1], PersonObs::new(300, -1.0, 0.25));
