@@ -126,6 +126,22 @@ fn fast() -> FirmwareParams {
     }
 }
 
+/// Default timing (20 ms ticks, release 5 ms after a cycle's start), a 1 ms plan, and 1 s of
+/// ticks with tracks: the robot is in control.
+fn in_control_with_default_timing() -> (Rig, Scripted) {
+    let mut p = fast();
+    p.timing = adap_rpf::control::TimingConfig::default();
+    let mut rig = Rig::new(p);
+    let mut exec = Scripted {
+        delay_us: 1_000,
+        result: None,
+    };
+    for _ in 0..50 {
+        rig.tick(&mut exec, true);
+    }
+    (rig, exec)
+}
+
 #[test]
 fn planned_command_is_released_exactly_at_the_offset() {
     let mut rig = Rig::new(fast());
@@ -178,16 +194,7 @@ fn planned_command_is_released_exactly_at_the_offset() {
 #[test]
 fn a_cycle_starts_when_tracks_arrive_and_its_command_goes_out_at_the_offset() {
     // Default timing: 20 ms ticks, release 5 ms after the start of a cycle.
-    let mut p = fast();
-    p.timing = adap_rpf::control::TimingConfig::default();
-    let mut rig = Rig::new(p);
-    let mut exec = Scripted {
-        delay_us: 1_000,
-        result: None,
-    };
-    for _ in 0..50 {
-        rig.tick(&mut exec, true);
-    }
+    let (mut rig, mut exec) = in_control_with_default_timing();
     assert!(rig.fw.driver().in_control());
     // From 1 s on, tracks arrive 7 ms after every 100 ms (off the 20 ms grid); the loop
     // runs at each deadline and at each arrival, as the binary does.
@@ -640,16 +647,7 @@ fn tracks_too_soon_after_a_cycle_start_the_next_one_when_the_minimum_interval_en
     // A 20 Hz sender, 3 ms off the tick grid: every other datagram comes before the 80 ms
     // minimum interval has passed. The loop wakes when it ends (not at the next tick), so
     // cycles start exactly 80 ms apart.
-    let mut p = fast();
-    p.timing = adap_rpf::control::TimingConfig::default();
-    let mut rig = Rig::new(p);
-    let mut exec = Scripted {
-        delay_us: 1_000,
-        result: None,
-    };
-    for _ in 0..50 {
-        rig.tick(&mut exec, true);
-    }
+    let (mut rig, mut exec) = in_control_with_default_timing();
     let mut next_arrival = 1_003i64;
     let mut starts = Vec::new();
     loop {
