@@ -615,6 +615,16 @@ pub(crate) fn positive_upto(field: &'static str, x: f32, hi: f32) -> Result<(), 
     within(field, x, 0.0, hi)
 }
 
+/// `Ok` when `0 <= x <= hi` (finite), else the error naming `field` ([`Problem::TooLarge`]
+/// above `hi`).
+pub(crate) fn non_negative_upto(field: &'static str, x: f32, hi: f32) -> Result<(), ConfigError> {
+    non_negative(field, x)?;
+    if x > hi {
+        return Err(ConfigError::new(field, Problem::TooLarge));
+    }
+    Ok(())
+}
+
 /// `Ok` when `min <= d <= max` ms, else the error naming `field`.
 pub(crate) fn duration(
     field: &'static str,

@@ -30,7 +30,7 @@
 //! Allocation-free and bounded: at most [`crate::capacity::MAX_PEOPLE`] people, at most
 //! [`MAX_SAMPLES`] samples per check, 1 + [`BISECTIONS`] checks.
 
-use crate::config::{duration, ConfigError, Problem};
+use crate::config::{duration, non_negative_upto, positive_upto, ConfigError};
 use crate::types::{Millis, Pose2, Vec2};
 use serde::{Deserialize, Serialize};
 
@@ -87,40 +87,12 @@ impl GuardConfig {
     /// Checks every field (names them `planner.guard.*`).
     pub fn validate(&self) -> Result<(), ConfigError> {
         duration("planner.guard.reaction_ms", self.reaction_ms, 0, 10_000)?;
-        let fields = [
-            ("planner.guard.decel", self.decel, true, 100.0),
-            ("planner.guard.margin", self.margin, false, 10.0),
-            (
-                "planner.guard.person_decel",
-                self.person_decel,
-                false,
-                100.0,
-            ),
-            (
-                "planner.guard.person_radius",
-                self.person_radius,
-                false,
-                10.0,
-            ),
-            ("planner.guard.half_length", self.half_length, false, 10.0),
-            ("planner.guard.half_width", self.half_width, false, 10.0),
-        ];
-        for (field, x, strictly, max) in fields {
-            let problem = if !x.is_finite() {
-                Some(Problem::NotFinite)
-            } else if strictly && !(x > 0.0) {
-                Some(Problem::NotPositive)
-            } else if x < 0.0 {
-                Some(Problem::Negative)
-            } else if x > max {
-                Some(Problem::TooLarge)
-            } else {
-                None
-            };
-            if let Some(problem) = problem {
-                return Err(ConfigError { field, problem });
-            }
-        }
+        positive_upto("planner.guard.decel", self.decel, 100.0)?;
+        non_negative_upto("planner.guard.margin", self.margin, 10.0)?;
+        non_negative_upto("planner.guard.person_decel", self.person_decel, 100.0)?;
+        non_negative_upto("planner.guard.person_radius", self.person_radius, 10.0)?;
+        non_negative_upto("planner.guard.half_length", self.half_length, 10.0)?;
+        non_negative_upto("planner.guard.half_width", self.half_width, 10.0)?;
         Ok(())
     }
 }
@@ -193,7 +165,8 @@ pub fn stop_fits(
     }
     let dir = if v < 0.0 { -1.0 } else { 1.0 };
     let omega = if omega.is_finite() { omega } else { 0.0 };
-    let t_stop = cfg.reaction_s() + speed / cfg.decel;
+    let t_r = cfg.reaction_s();
+    let t_stop = t_r + speed / cfg.decel;
     let mut theta = pose.theta;
     let mut pos = Vec2::new(pose.x, pose.y);
     let mut t = 0.0f32;
@@ -204,10 +177,10 @@ pub fn stop_fits(
         let t1 = (t + SAMPLE_S).min(t_stop);
         // Mean speed over [t, t1] of the profile v (t < t_r), v − a·(t − t_r) (braking).
         let sp = |t: f32| {
-            if t <= cfg.reaction_s() {
+            if t <= t_r {
                 speed
             } else {
-                (speed - cfg.decel * (t - cfg.reaction_s())).max(0.0)
+                (speed - cfg.decel * (t - t_r)).max(0.0)
             }
         };
         let ds = 0.5 * (sp(t) + sp(t1)) * (t1 - t);
@@ -255,11 +228,10 @@ pub fn limit_velocity(
         + body_offset.abs()
         + cfg.person_radius
         + cfg.margin;
-    let mut near: [(Vec2, Vec2); CAP] = [(Vec2::zeros(), Vec2::zeros()); CAP];
-    let mut n = 0;
+    let mut near = heapless::Vec::<(Vec2, Vec2), CAP>::new();
     let origin = Vec2::new(pose.x, pose.y);
     for (p, vel) in people {
-        if n == CAP {
+        if near.is_full() {
             break;
         }
         if !(p.x.is_finite() && p.y.is_finite()) {
@@ -273,10 +245,9 @@ pub fn limit_velocity(
         if (p - origin).norm() > reach + vel.norm() * t_stop {
             continue;
         }
-        near[n] = (p, vel);
-        n += 1;
+        let _ = near.push((p, vel));
     }
-    let near = &near[..n];
+    let near = near.as_slice();
     if stop_fits(cfg, pose, body_offset, v, omega, near) {
         return (v, f32::INFINITY);
     }
@@ -295,6 +266,7 @@ pub fn limit_velocity(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::Problem;
 
     fn pose() -> Pose2 {
         Pose2::new(0.0, 0.0, 0.0)

@@ -229,10 +229,6 @@ impl From<ConfigError> for FileError {
     }
 }
 
-fn invalid(field: &'static str, problem: Problem) -> ConfigError {
-    ConfigError::new(field, problem)
-}
-
 impl FileConfig {
     /// Parses TOML text (unknown keys and wrong types are errors naming the key).
     pub fn parse(text: &str) -> Result<Self, FileError> {
@@ -266,24 +262,24 @@ impl FileConfig {
         self.watchdog.validate()?;
         self.timing.validate()?;
         if self.planner.dt_ms != self.timing.plan_period_ms {
-            return Err(invalid("planner.dt_ms", Problem::OutOfRange));
+            return Err(ConfigError::new("planner.dt_ms", Problem::OutOfRange));
         }
         let w = &self.wire;
         let listen: SocketAddr = w
             .listen
             .parse()
-            .map_err(|_| invalid("wire.listen", Problem::Unparsable))?;
+            .map_err(|_| ConfigError::new("wire.listen", Problem::Unparsable))?;
         let mut allow = AllowList::new();
         if w.allow.is_empty() {
-            return Err(invalid("wire.allow", Problem::Empty));
+            return Err(ConfigError::new("wire.allow", Problem::Empty));
         }
         if w.allow.len() > MAX_SOURCES {
-            return Err(invalid("wire.allow", Problem::TooLarge));
+            return Err(ConfigError::new("wire.allow", Problem::TooLarge));
         }
         for a in &w.allow {
             let ip: IpAddr = a
                 .parse()
-                .map_err(|_| invalid("wire.allow", Problem::Unparsable))?;
+                .map_err(|_| ConfigError::new("wire.allow", Problem::Unparsable))?;
             let _ = allow.push(ip);
         }
         duration("wire.max_age_ms", w.max_age_ms, 10, 10_000)?;
@@ -299,10 +295,10 @@ impl FileConfig {
         within("wire.max_seq_jump", w.max_seq_jump, 0, 1 << 48)?;
         duration("wire.map_timeout_ms", w.map_timeout_ms, 0, 60_000)?;
         if self.can.iface.is_empty() {
-            return Err(invalid("can.iface", Problem::Empty));
+            return Err(ConfigError::new("can.iface", Problem::Empty));
         }
         if self.can.iface.len() > 15 {
-            return Err(invalid("can.iface", Problem::TooLarge));
+            return Err(ConfigError::new("can.iface", Problem::TooLarge));
         }
         duration("can.reopen_ms", self.can.reopen_ms, 10, 60_000)?;
         within(
@@ -318,14 +314,14 @@ impl FileConfig {
                 self.telemetry
                     .address
                     .parse::<SocketAddr>()
-                    .map_err(|_| invalid("telemetry.address", Problem::Unparsable))?,
+                    .map_err(|_| ConfigError::new("telemetry.address", Problem::Unparsable))?,
             )
         };
         within("rt.priority", self.rt.priority, 1, 99)?;
         within("rt.io_cpu", self.rt.io_cpu, -1, 1023)?;
         within("rt.planner_cpu", self.rt.planner_cpu, -1, 1023)?;
         let level = parse_level(&self.log.level)
-            .ok_or_else(|| invalid("log.level", Problem::Unparsable))?;
+            .ok_or_else(|| ConfigError::new("log.level", Problem::Unparsable))?;
         Ok(Validated {
             params: FirmwareParams {
                 timing: self.timing,
@@ -363,11 +359,6 @@ impl FileConfig {
     }
 }
 
-/// A range as text: `[0, 3600]`, `(0, ∞)`, `one of a, b`, or the rule's words.
-pub fn range_text(r: &Range) -> String {
-    r.to_string()
-}
-
 /// The parameter table ([`PARAMS`]) as Markdown, one row per parameter, with each default read
 /// from `FileConfig::default()` (`adap-rpf --print-params`; the README's copy is kept equal
 /// to it by a test).
@@ -385,7 +376,7 @@ pub fn params_markdown() -> String {
             .unwrap_or_else(|| "(no such key)".into());
         let range = match (&p.range, defaults.value(p.name)) {
             (Range::Any, Some(toml::Value::Boolean(_))) => "true, false".into(),
-            (r, _) => range_text(r),
+            (r, _) => r.to_string(),
         };
         out.push_str(&format!(
             "| `{}` | {} | `{}` | {} | {} | {} |\n",
