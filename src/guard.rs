@@ -31,7 +31,7 @@
 //! [`MAX_SAMPLES`] samples per check, 1 + [`BISECTIONS`] checks.
 
 use crate::config::{duration, non_negative_upto, positive_upto, ConfigError};
-use crate::types::{Millis, Pose2, Vec2};
+use crate::types::{Command, Millis, Pose2, Vec2};
 use serde::{Deserialize, Serialize};
 
 /// The guard's parameters: the robot's braking and size, the person's size.
@@ -44,6 +44,14 @@ pub struct GuardConfig {
     /// `accel_v`, the rate the Scout Mini is allowed to change speed in normal driving;
     /// its emergency stop, `stop_decel_v` 2.0, is faster).
     pub decel: f32,
+    /// Fastest the base gains speed toward a higher command, m/s² (default 1.0: the
+    /// firmware's watchdog `accel_v`, as `decel`); 0 = it reaches the command at once.
+    /// With it (and [`GuardConfig::accel_omega`]) the stop is modelled from the base's
+    /// present velocity rather than from the command as if the base already had it.
+    pub accel: f32,
+    /// Fastest the base's turn rate changes toward the commanded one, rad/s² (default 2.0:
+    /// the watchdog's `accel_omega`); 0 = at once.
+    pub accel_omega: f32,
     /// Reaction time: from the observation to the base starting to brake (default 100 ms,
     /// one control period: the command computed now takes effect in the next period).
     pub reaction_ms: Millis,
@@ -68,6 +76,8 @@ impl Default for GuardConfig {
         Self {
             enabled: true,
             decel: 1.0,
+            accel: 1.0,
+            accel_omega: 2.0,
             reaction_ms: Millis::new(100),
             margin: 0.1,
             person_decel: 3.0,
@@ -88,6 +98,8 @@ impl GuardConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         duration("planner.guard.reaction_ms", self.reaction_ms, 0, 10_000)?;
         positive_upto("planner.guard.decel", self.decel, 100.0)?;
+        non_negative_upto("planner.guard.accel", self.accel, 100.0)?;
+        non_negative_upto("planner.guard.accel_omega", self.accel_omega, 100.0)?;
         non_negative_upto("planner.guard.margin", self.margin, 10.0)?;
         non_negative_upto("planner.guard.person_decel", self.person_decel, 100.0)?;
         non_negative_upto("planner.guard.person_radius", self.person_radius, 10.0)?;
@@ -143,18 +155,46 @@ pub const BISECTIONS: usize = 7;
 /// Up to this many people enter one check (the track table's capacity).
 const CAP: usize = crate::capacity::MAX_PEOPLE;
 
-/// Does the stop from speed `v` (signed: its sign is the direction of travel) turning at
-/// `omega` fit? The robot, from `pose` with its footprint centre `body_offset` ahead,
-/// keeps `v` for `reaction_s`, then brakes at `decel` to standstill (turning at `omega`
-/// while it moves); every `SAMPLE_S` of that motion, each person it is moving toward
-/// (ahead of the footprint centre in the direction of travel) must be at least `margin`
-/// from the footprint, whether they keep walking at their velocity or stop
-/// ([`person_at`]). People it moves away from, and anyone after the robot has stopped,
-/// do not count: that contact would be theirs.
+/// The base's speed along its direction of travel `t` seconds into the reaction time, from
+/// the present speed `s0` toward the commanded `s_cmd` (both ≥ 0): up at most at `accel`,
+/// down at most at `decel`; with `accel` 0 the command at once (the base is taken to have
+/// it already), m/s.
+pub fn reaction_speed(cfg: &GuardConfig, s0: f32, s_cmd: f32, t: f32) -> f32 {
+    if !(cfg.accel > 0.0) {
+        s_cmd
+    } else if s_cmd >= s0 {
+        (s0 + cfg.accel * t).min(s_cmd)
+    } else {
+        (s0 - cfg.decel * t).max(s_cmd)
+    }
+}
+
+/// The base's turn rate `t` seconds into the guard's motion, from the present `w0` toward
+/// the commanded `w_cmd` at most at `accel_omega` (with 0: the command at once), rad/s.
+pub fn turn_rate(cfg: &GuardConfig, w0: f32, w_cmd: f32, t: f32) -> f32 {
+    if !(cfg.accel_omega > 0.0) {
+        return w_cmd;
+    }
+    let step = cfg.accel_omega * t;
+    w0 + (w_cmd - w0).clamp(-step, step)
+}
+
+/// Does the stop after command (`v`, `omega`) fit? `v`'s sign is the direction of travel;
+/// `start` is the base's present velocity (measured, or the last command). The robot, from
+/// `pose` with its footprint centre `body_offset` ahead, moves for `reaction_s` from its
+/// present speed toward the command ([`reaction_speed`]), then brakes at `decel` to
+/// standstill, its turn rate moving toward `omega` ([`turn_rate`]) all along; every
+/// `SAMPLE_S` of that motion, each person it is moving toward (ahead of the footprint
+/// centre in the direction of travel) must be at least `margin` from the footprint,
+/// whether they keep walking at their velocity or stop ([`person_at`]). People it moves
+/// away from, and anyone after the robot has stopped, do not count: that contact would be
+/// theirs. A present velocity against the direction of travel counts as standing (the
+/// base reverses through zero); a non-finite one as the command itself.
 pub fn stop_fits(
     cfg: &GuardConfig,
     pose: &Pose2,
     body_offset: f32,
+    start: Command,
     v: f32,
     omega: f32,
     people: &[(Vec2, Vec2)],
@@ -165,8 +205,27 @@ pub fn stop_fits(
     }
     let dir = if v < 0.0 { -1.0 } else { 1.0 };
     let omega = if omega.is_finite() { omega } else { 0.0 };
+    let s0 = if start.v.is_finite() {
+        (dir * start.v).max(0.0)
+    } else {
+        speed
+    };
+    let w0 = if start.omega.is_finite() {
+        start.omega
+    } else {
+        omega
+    };
     let t_r = cfg.reaction_s();
-    let t_stop = t_r + speed / cfg.decel;
+    let s_r = reaction_speed(cfg, s0, speed, t_r);
+    let t_stop = t_r + s_r / cfg.decel;
+    // Speed profile: toward the command while reacting, then braking at `decel`.
+    let sp = |t: f32| {
+        if t <= t_r {
+            reaction_speed(cfg, s0, speed, t)
+        } else {
+            (s_r - cfg.decel * (t - t_r)).max(0.0)
+        }
+    };
     let mut theta = pose.theta;
     let mut pos = Vec2::new(pose.x, pose.y);
     let mut t = 0.0f32;
@@ -175,18 +234,12 @@ pub fn stop_fits(
             break;
         }
         let t1 = (t + SAMPLE_S).min(t_stop);
-        // Mean speed over [t, t1] of the profile v (t < t_r), v − a·(t − t_r) (braking).
-        let sp = |t: f32| {
-            if t <= t_r {
-                speed
-            } else {
-                (speed - cfg.decel * (t - t_r)).max(0.0)
-            }
-        };
+        // Mean speed and turn rate over [t, t1] (trapezoid).
         let ds = 0.5 * (sp(t) + sp(t1)) * (t1 - t);
-        let mid = theta + 0.5 * omega * (t1 - t);
+        let dth = 0.5 * (turn_rate(cfg, w0, omega, t) + turn_rate(cfg, w0, omega, t1)) * (t1 - t);
+        let mid = theta + 0.5 * dth;
         pos += Vec2::new(libm::cosf(mid), libm::sinf(mid)) * (dir * ds);
-        theta += omega * (t1 - t);
+        theta += dth;
         t = t1;
         let (sin, cos) = (libm::sinf(theta), libm::cosf(theta));
         let centre = pos + Vec2::new(cos, sin) * body_offset;
@@ -208,12 +261,14 @@ pub fn stop_fits(
 
 /// `v` limited so that [`stop_fits`] (the largest such speed, same sign, to 1/128 of
 /// `|v|` by bisection: 0.016 m/s at 2 m/s); unchanged when its stop already fits. Returns the velocity and the
-/// limit (∞ when `v` was not limited). Non-finite people are ignored; at most
-/// [`crate::capacity::MAX_PEOPLE`] are considered (the first ones).
+/// limit (∞ when `v` was not limited). `start` is the base's present velocity (see
+/// [`stop_fits`]). Non-finite people are ignored; at most [`crate::capacity::MAX_PEOPLE`]
+/// are considered (the first ones).
 pub fn limit_velocity(
     cfg: &GuardConfig,
     pose: &Pose2,
     body_offset: f32,
+    start: Command,
     v: f32,
     omega: f32,
     people: impl Iterator<Item = (Vec2, Vec2)>,
@@ -221,9 +276,15 @@ pub fn limit_velocity(
     if !(v.abs() > 0.0) || !v.is_finite() {
         return (v, f32::INFINITY);
     }
-    // Only people who could be reached within the stop: robot travel plus their walk.
-    let t_stop = cfg.reaction_s() + v.abs() / cfg.decel;
-    let reach = stop_distance(v.abs(), cfg.decel, cfg.reaction_s())
+    // Only people who could be reached within the stop: robot travel plus their walk, at
+    // the faster of the command and the present speed.
+    let s_max = if start.v.is_finite() {
+        v.abs().max(start.v.abs())
+    } else {
+        v.abs()
+    };
+    let t_stop = cfg.reaction_s() + s_max / cfg.decel;
+    let reach = stop_distance(s_max, cfg.decel, cfg.reaction_s())
         + libm::sqrtf(cfg.half_length * cfg.half_length + cfg.half_width * cfg.half_width)
         + body_offset.abs()
         + cfg.person_radius
@@ -248,13 +309,13 @@ pub fn limit_velocity(
         let _ = near.push((p, vel));
     }
     let near = near.as_slice();
-    if stop_fits(cfg, pose, body_offset, v, omega, near) {
+    if stop_fits(cfg, pose, body_offset, start, v, omega, near) {
         return (v, f32::INFINITY);
     }
     let (mut lo, mut hi) = (0.0f32, v.abs());
     for _ in 0..BISECTIONS {
         let mid = 0.5 * (lo + hi);
-        if stop_fits(cfg, pose, body_offset, v.signum() * mid, omega, near) {
+        if stop_fits(cfg, pose, body_offset, start, v.signum() * mid, omega, near) {
             lo = mid;
         } else {
             hi = mid;
@@ -272,19 +333,39 @@ mod tests {
         Pose2::new(0.0, 0.0, 0.0)
     }
 
+    /// The defaults with a base that reaches any command at once (the stop modelled from
+    /// the command): the closed forms below hold for it.
+    fn instant() -> GuardConfig {
+        GuardConfig {
+            accel: 0.0,
+            accel_omega: 0.0,
+            ..GuardConfig::default()
+        }
+    }
+
+    const STILL: Command = Command::ZERO;
+
     fn one(p: (f32, f32), v: (f32, f32)) -> impl Iterator<Item = (Vec2, Vec2)> {
         core::iter::once((Vec2::new(p.0, p.1), Vec2::new(v.0, v.1)))
     }
 
     fn lim(v: f32, p: (f32, f32), vel: (f32, f32)) -> f32 {
-        limit_velocity(&GuardConfig::default(), &pose(), 0.0, v, 0.0, one(p, vel)).0
+        limit_velocity(&instant(), &pose(), 0.0, STILL, v, 0.0, one(p, vel)).0
     }
 
     #[test]
     fn head_on_pedestrian_caps_the_command_so_the_stop_fits() {
-        let cfg = GuardConfig::default();
+        let cfg = instant();
         // A person 3 m ahead walking toward the robot at 1.2 m/s; the planner asks 2 m/s.
-        let (v, limit) = limit_velocity(&cfg, &pose(), 0.0, 2.0, 0.0, one((3.0, 0.0), (-1.2, 0.0)));
+        let (v, limit) = limit_velocity(
+            &cfg,
+            &pose(),
+            0.0,
+            STILL,
+            2.0,
+            0.0,
+            one((3.0, 0.0), (-1.2, 0.0)),
+        );
         assert!(v < 2.0 && v > 0.1, "capped, not stopped: {v}");
         assert_eq!(v, limit);
         // The closed form: robot's stop plus the person's walk in the same time.
@@ -303,8 +384,8 @@ mod tests {
 
     #[test]
     fn clear_path_leaves_the_command_unchanged() {
-        let cfg = GuardConfig::default();
-        let (v, limit) = limit_velocity(&cfg, &pose(), 0.0, 1.7, 0.3, core::iter::empty());
+        let cfg = instant();
+        let (v, limit) = limit_velocity(&cfg, &pose(), 0.0, STILL, 1.7, 0.3, core::iter::empty());
         assert_eq!((v, limit), (1.7, f32::INFINITY));
         // Far ahead, behind while driving forward, beside: unchanged.
         assert_eq!(lim(2.0, (10.0, 0.0), (0.0, 0.0)), 2.0);
@@ -314,9 +395,11 @@ mod tests {
         assert_eq!(lim(1.0, (1.5, -1.0), (0.0, -1.5)), 1.0);
         // Rotated pose: a person in the world's +y is ahead of a robot facing +y.
         let p = Pose2::new(0.0, 0.0, core::f32::consts::FRAC_PI_2);
-        assert!(limit_velocity(&cfg, &p, 0.0, 2.0, 0.0, one((0.0, 1.5), (0.0, 0.0))).0 < 2.0);
+        assert!(
+            limit_velocity(&cfg, &p, 0.0, STILL, 2.0, 0.0, one((0.0, 1.5), (0.0, 0.0))).0 < 2.0
+        );
         assert_eq!(
-            limit_velocity(&cfg, &p, 0.0, 2.0, 0.0, one((1.5, 0.0), (0.0, 0.0))).0,
+            limit_velocity(&cfg, &p, 0.0, STILL, 2.0, 0.0, one((1.5, 0.0), (0.0, 0.0))).0,
             2.0
         );
     }
@@ -328,7 +411,7 @@ mod tests {
         let standing = lim(2.0, (2.0, 0.0), (0.0, 0.0));
         let leaving = lim(2.0, (2.0, 0.0), (1.5, 0.0));
         assert!(leaving > standing, "{leaving} > {standing}");
-        let cfg = GuardConfig::default();
+        let cfg = instant();
         let gap = 2.0 - cfg.half_length - cfg.person_radius - cfg.margin;
         let credit = 1.5 * 1.5 / (2.0 * cfg.person_decel);
         assert!(stop_distance(leaving, cfg.decel, cfg.reaction_s()) <= gap + credit + 1e-3);
@@ -346,20 +429,158 @@ mod tests {
 
     #[test]
     fn footprint_offset_and_turning_are_modelled() {
-        let cfg = GuardConfig::default();
+        let cfg = instant();
         // With the footprint centre 0.25 m ahead the person is nearer: a lower limit.
-        let a = limit_velocity(&cfg, &pose(), 0.0, 2.0, 0.0, one((1.6, 0.0), (0.0, 0.0))).0;
-        let b = limit_velocity(&cfg, &pose(), 0.25, 2.0, 0.0, one((1.6, 0.0), (0.0, 0.0))).0;
+        let a = limit_velocity(
+            &cfg,
+            &pose(),
+            0.0,
+            STILL,
+            2.0,
+            0.0,
+            one((1.6, 0.0), (0.0, 0.0)),
+        )
+        .0;
+        let b = limit_velocity(
+            &cfg,
+            &pose(),
+            0.25,
+            STILL,
+            2.0,
+            0.0,
+            one((1.6, 0.0), (0.0, 0.0)),
+        )
+        .0;
         assert!(b < a, "{b} < {a}");
         // Turning left toward someone ahead-left limits more than driving straight past.
-        let straight = limit_velocity(&cfg, &pose(), 0.0, 2.0, 0.0, one((1.5, 0.9), (0.0, 0.0))).0;
-        let turning = limit_velocity(&cfg, &pose(), 0.0, 2.0, 1.0, one((1.5, 0.9), (0.0, 0.0))).0;
+        let straight = limit_velocity(
+            &cfg,
+            &pose(),
+            0.0,
+            STILL,
+            2.0,
+            0.0,
+            one((1.5, 0.9), (0.0, 0.0)),
+        )
+        .0;
+        let turning = limit_velocity(
+            &cfg,
+            &pose(),
+            0.0,
+            STILL,
+            2.0,
+            1.0,
+            one((1.5, 0.9), (0.0, 0.0)),
+        )
+        .0;
         assert!(turning < straight, "{turning} < {straight}");
+    }
+
+    /// The benchmark's robot: footprint centre 0.25 m ahead, box 0.7 × 0.55 m, braking
+    /// 4 m/s², gaining speed at 2 m/s² and turn rate at π rad/s².
+    fn bench_robot() -> GuardConfig {
+        GuardConfig {
+            decel: 4.0,
+            accel: 2.0,
+            accel_omega: core::f32::consts::PI,
+            half_length: 0.35,
+            half_width: 0.275,
+            ..GuardConfig::default()
+        }
+    }
+
+    #[test]
+    fn the_stop_is_modelled_from_the_base_velocity_not_the_command() {
+        // Traced on the recordings (UNIV, target 232): someone beside the front half of the
+        // footprint, 0.06 m ahead of its centre, stepping forward and toward its side; the
+        // base at 0.45 m/s turning right at 0.3 rad/s, MPPI asking 2 m/s at −1.5 rad/s.
+        let cfg = bench_robot();
+        let at_once = GuardConfig {
+            accel: 0.0,
+            accel_omega: 0.0,
+            ..cfg
+        };
+        let base = Command::new(0.45, -0.3);
+        let person = || one((0.25 + 0.06, 0.65), (0.9, -0.7));
+        // Modelled as if the base had the command now, its centre passes the person within
+        // the first sample and the stop "fits".
+        let (v, limit) = limit_velocity(&at_once, &pose(), 0.25, base, 2.0, -1.5, person());
+        assert_eq!((v, limit), (2.0, f32::INFINITY));
+        // From the base's own velocity the person stays ahead of the centre and the side
+        // closes in: no forward command fits.
+        let (v, _) = limit_velocity(&cfg, &pose(), 0.25, base, 2.0, -1.5, person());
+        assert_eq!(v, 0.0);
+        // Without anyone near, the same command passes unchanged.
+        let far = one((6.0, 3.0), (0.0, 0.0));
+        assert_eq!(
+            limit_velocity(&cfg, &pose(), 0.25, base, 2.0, -1.5, far).0,
+            2.0
+        );
+    }
+
+    #[test]
+    fn a_fast_base_is_carried_by_its_own_speed() {
+        // Someone standing 1.5 m ahead; the planner asks 0.5 m/s. From standstill that stop
+        // fits; a base already at 2 m/s, braking at 1 m/s², cannot stop before them
+        // whatever is commanded: the guard asks for zero.
+        let cfg = GuardConfig::default();
+        let person = || one((1.5, 0.0), (0.0, 0.0));
+        assert_eq!(
+            limit_velocity(&cfg, &pose(), 0.0, STILL, 0.5, 0.0, person()).0,
+            0.5
+        );
+        let fast = Command::new(2.0, 0.0);
+        assert_eq!(
+            limit_velocity(&cfg, &pose(), 0.0, fast, 0.5, 0.0, person()).0,
+            0.0
+        );
+        // The speed ramp: up at `accel`, down at `decel`, the command at once without it.
+        assert!((reaction_speed(&cfg, 0.2, 2.0, 0.1) - 0.3).abs() < 1e-6);
+        assert!((reaction_speed(&cfg, 2.0, 0.5, 0.1) - 1.9).abs() < 1e-6);
+        assert_eq!(reaction_speed(&cfg, 2.0, 0.5, 10.0), 0.5);
+        assert_eq!(reaction_speed(&instant(), 2.0, 0.5, 0.0), 0.5);
+        assert!((turn_rate(&cfg, 0.0, -1.5, 0.1) + 0.2).abs() < 1e-6);
+        assert_eq!(turn_rate(&cfg, 0.0, -1.5, 10.0), -1.5);
+        assert_eq!(turn_rate(&instant(), 0.0, -1.5, 0.0), -1.5);
+    }
+
+    #[test]
+    fn without_base_limits_the_present_velocity_is_ignored() {
+        // accel = accel_omega = 0: the stop is the command's, whatever the base does now
+        // (the model before the base's limits were added).
+        let cfg = instant();
+        for (p, vel, v, w) in [
+            ((3.0, 0.0), (-1.2, 0.0), 2.0, 0.0),
+            ((1.5, 0.9), (0.0, 0.0), 2.0, 1.0),
+            ((-0.9, 0.2), (0.3, 0.0), -0.5, 0.2),
+        ] {
+            let a = limit_velocity(&cfg, &pose(), 0.25, STILL, v, w, one(p, vel));
+            let b = limit_velocity(
+                &cfg,
+                &pose(),
+                0.25,
+                Command::new(1.7, -2.0),
+                v,
+                w,
+                one(p, vel),
+            );
+            let c = limit_velocity(
+                &cfg,
+                &pose(),
+                0.25,
+                Command::new(f32::NAN, 0.0),
+                v,
+                w,
+                one(p, vel),
+            );
+            assert_eq!(a, b);
+            assert_eq!(a, c);
+        }
     }
 
     #[test]
     fn bad_input_is_ignored_and_bad_config_named() {
-        let cfg = GuardConfig::default();
+        let cfg = instant();
         assert_eq!(lim(1.0, (f32::NAN, 0.0), (0.0, 0.0)), 1.0);
         // A NaN velocity counts as standing: the same limit as for a standing person.
         assert_eq!(
@@ -370,6 +591,12 @@ mod tests {
         let mut c = cfg;
         c.decel = 0.0;
         assert_eq!(c.validate().unwrap_err().field, "planner.guard.decel");
+        c = cfg;
+        c.accel = -1.0;
+        assert_eq!(c.validate().unwrap_err().field, "planner.guard.accel");
+        c = cfg;
+        c.accel_omega = f32::NAN;
+        assert_eq!(c.validate().unwrap_err().field, "planner.guard.accel_omega");
         c = cfg;
         c.margin = -1.0;
         assert_eq!(c.validate().unwrap_err().problem, Problem::Negative);

@@ -213,7 +213,9 @@ impl Planner {
     }
 
     /// The speed-and-separation guard on `cmd` (when enabled): its linear velocity limited
-    /// so that the robot can stop before reaching anyone tracked ([`crate::guard`]). With an
+    /// so that the robot can stop before reaching anyone tracked ([`crate::guard`]), the
+    /// stop modelled from `start`, the base's present velocity (measured, see
+    /// [`Planner::set_measured_velocity`], or else the last output). With an
     /// acceleration bound (`limits.accel_v`), it brakes from `start` (the velocity this
     /// cycle's rollouts started from) at most at that bound, and the next cycle's rollouts
     /// start from the guarded command, so consecutive outputs keep the bound.
@@ -229,6 +231,7 @@ impl Planner {
             g,
             robot,
             self.cfg.mppi.body_offset,
+            start,
             cmd.v,
             cmd.omega,
             people,

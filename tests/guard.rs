@@ -2,7 +2,7 @@
 //! command MPPI produced, and only when the stop would not fit.
 
 use adap_rpf::guard::stop_fits;
-use adap_rpf::{Instant, Observation, PersonObs, Planner, PlannerConfig, Pose2, Vec2};
+use adap_rpf::{Command, Instant, Observation, PersonObs, Planner, PlannerConfig, Pose2, Vec2};
 
 fn planner(guard: bool, blind: bool) -> Box<Planner> {
     let mut c = PlannerConfig::default();
@@ -19,17 +19,22 @@ fn planner(guard: bool, blind: bool) -> Box<Planner> {
 }
 
 /// Runs `cycles` cycles of a static robot at the origin facing +x among people given as
-/// (id, position at t = 0, velocity); returns the last output and the planner.
+/// (id, position at t = 0, velocity); returns the last output, the one before it (the
+/// velocity the last cycle's guard modelled the stop from) and the planner.
 fn run(
     guard: bool,
     blind: bool,
     people: &[(u32, [f32; 2], [f32; 2])],
     cycles: i64,
-) -> (adap_rpf::Output, Box<Planner>) {
+) -> (adap_rpf::Output, Command, Box<Planner>) {
     let mut p = planner(guard, blind);
     let robot = Pose2::new(0.0, 0.0, 0.0);
-    let mut out = None;
+    let mut out: Option<adap_rpf::Output> = None;
+    let mut before = Command::ZERO;
     for k in 0..cycles {
+        if let Some(o) = out {
+            before = o.command;
+        }
         let t = 0.1 * k as f32;
         let obs: Vec<PersonObs> = people
             .iter()
@@ -43,7 +48,7 @@ fn run(
             map: None,
         }));
     }
-    (out.unwrap(), p)
+    (out.unwrap(), before, p)
 }
 
 /// A target walking away 5 m ahead and a pedestrian walking head-on at the robot between
@@ -52,8 +57,8 @@ fn run(
 #[test]
 fn head_on_pedestrian_between_robot_and_target_caps_the_speed() {
     let people = [(1, [5.0, 0.0], [1.2, 0.0]), (2, [2.8, 0.05], [-0.5, 0.0])];
-    let (on, p) = run(true, true, &people, 8);
-    let (off, _) = run(false, true, &people, 8);
+    let (on, start, p) = run(true, true, &people, 8);
+    let (off, _, _) = run(false, true, &people, 8);
     let d = p.diagnostics();
     println!(
         "guard on v {:.2} (MPPI {:.2}, limit {:.2}); off v {:.2}",
@@ -72,6 +77,7 @@ fn head_on_pedestrian_between_robot_and_target_caps_the_speed() {
         g,
         &robot,
         0.0,
+        start,
         on.command.v,
         on.command.omega,
         &near
@@ -80,6 +86,7 @@ fn head_on_pedestrian_between_robot_and_target_caps_the_speed() {
         g,
         &robot,
         0.0,
+        start,
         d.unguarded_v,
         on.command.omega,
         &near
@@ -92,17 +99,17 @@ fn head_on_pedestrian_between_robot_and_target_caps_the_speed() {
 #[test]
 fn backing_away_from_the_target_into_someone_behind_is_refused() {
     let people = [(1, [1.0, 0.0], [-0.3, 0.0]), (2, [-0.7, 0.0], [0.0, 0.0])];
-    let (off, _) = run(false, true, &people, 6);
+    let (off, _, _) = run(false, true, &people, 6);
     assert!(
         off.command.v < -0.05,
         "without the guard MPPI reverses: {:?}",
         off.command
     );
-    let (on, _) = run(true, true, &people, 6);
+    let (on, _, _) = run(true, true, &people, 6);
     assert!(on.command.v >= 0.0, "reversing refused: {:?}", on.command);
     // With the space behind clear, the guard lets it back away.
     let clear = [(1, [1.0, 0.0], [-0.3, 0.0]), (2, [-4.0, 2.0], [0.0, 0.0])];
-    let (on, _) = run(true, true, &clear, 6);
+    let (on, _, _) = run(true, true, &clear, 6);
     assert!(
         on.command.v < -0.05,
         "backs away when clear: {:?}",

@@ -26,7 +26,7 @@ use crate::methods::{Controller, Input, Method, TARGET_ID};
 use crate::observe::{Detection, ObservationMode, Observer};
 use crate::sim::{accelerate, lidar, Raster, Robot, DT, PERSON_RADIUS, ROBOT_ACC, ROBOT_VMAX};
 use adap_rpf::predict::{ConstantVelocity, Predictions, TrackTable};
-use adap_rpf::{Instant, PersonObs, PlannerConfig, Pose2, Vec2};
+use adap_rpf::{Command, Instant, PersonObs, PlannerConfig, Pose2, Vec2};
 
 /// Robot start: this far behind the target's start along its initial heading (Follow-Bench
 /// starts the robot 1.5 m behind the target), m.
@@ -537,6 +537,7 @@ pub fn run_episode(
         let input = Input {
             time,
             robot: pose,
+            velocity: Command::new(robot.v as f32, robot.omega as f32),
             people: &people,
             target_visible: match mode {
                 ObservationMode::Oracle => visible,

@@ -7,7 +7,7 @@ use crate::scenario::Scenario;
 use crate::sim::{
     lidar, target_visible, Robot, Scan, VisibilityRule, World, DT, PERSON_RADIUS, ROBOT_RADIUS,
 };
-use adap_rpf::{Instant, PersonObs, PlannerConfig, Pose2};
+use adap_rpf::{Command, Instant, PersonObs, PlannerConfig, Pose2};
 
 /// Lower bound of the personal zone (TPZ), m beyond the two radii.
 pub const TPZ_LO: f64 = 0.45;
@@ -256,6 +256,7 @@ pub fn run_with(sc: &Scenario, mut ctl: Box<dyn Controller>, opt: &Options) -> O
         let input = Input {
             time: Instant::from_micros(step as i64 * 100_000),
             robot: pose(&world.robot, opt.reference_offset),
+            velocity: Command::new(world.robot.v as f32, world.robot.omega as f32),
             people: &people,
             target_visible: match mode {
                 ObservationMode::Oracle => visible,

@@ -280,6 +280,10 @@ fn planner_config(a: &Args) -> Result<adap_rpf::PlannerConfig, String> {
             // rule), i.e. at 20 m/s² from its 2 m/s; the guard assumes 4 m/s², the lowest of
             // 2, 3, 4, 8 that cost no TSR on the tuning seeds 101 and 202 (docs/crowds.md).
             c.guard.decel = 4.0;
+            // It gains speed at 2 m/s² and turn rate at π rad/s² (its acceleration rule):
+            // the guard models each stop from its measured velocity under those limits.
+            c.guard.accel = follow_bench::sim::ROBOT_ACC.0 as f32;
+            c.guard.accel_omega = follow_bench::sim::ROBOT_ACC.1 as f32;
             c
         }
         Some(p) => {

@@ -127,6 +127,8 @@ pub struct Input<'a> {
     pub time: Instant,
     /// Robot pose.
     pub robot: Pose2,
+    /// The robot's velocity (v, ω), as its wheel odometry would measure it.
+    pub velocity: Command,
     /// Everyone observed (target id 0, pedestrians 1..).
     pub people: &'a [PersonObs],
     /// Was the target visible at the last step (benchmark rule)?
@@ -154,6 +156,8 @@ struct AdapController {
 
 impl Controller for AdapController {
     fn plan(&mut self, i: &Input<'_>) -> Command {
+        // The base's velocity: the guard models the stop from it.
+        self.planner.set_measured_velocity(i.velocity);
         self.planner
             .update(&Observation {
                 time: i.time,
@@ -253,7 +257,7 @@ impl Tracker {
     /// the same keep-outs the planner builds (encroachment, target clearance and, when
     /// configured, the steeper collision keep-out around everyone), and the planner's
     /// speed-and-separation guard on the command.
-    fn solve(&mut self, robot: Pose2) -> Command {
+    fn solve(&mut self, robot: Pose2, velocity: Command) -> Command {
         let cfg = self.cfg;
         self.steps = cfg.horizon;
         let m = &cfg.mppi;
@@ -303,6 +307,7 @@ impl Tracker {
             &cfg.guard,
             &robot,
             m.body_offset,
+            velocity,
             cmd.v,
             cmd.omega,
             people,
@@ -474,7 +479,7 @@ impl Controller for KfFollower {
             };
             self.tr.goals[k - 1] = Vec2::new(g.x as f32, g.y as f32);
         }
-        self.tr.solve(i.robot)
+        self.tr.solve(i.robot, i.velocity)
     }
 
     fn snapshot(&self) -> Snapshot {
@@ -563,7 +568,7 @@ impl Controller for PredefinedFollower {
             self.tr.cfg.horizon,
             &mut self.tr.goals,
         );
-        self.tr.solve(i.robot)
+        self.tr.solve(i.robot, i.velocity)
     }
 
     fn snapshot(&self) -> Snapshot {
