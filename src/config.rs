@@ -454,7 +454,8 @@ impl Default for MppiConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Limits {
-    /// Lowest linear velocity, m/s (reference 0).
+    /// Lowest linear velocity, m/s (reference 0; default −0.2: backing away from a target
+    /// that stops, slowly: on the tuning seeds −0.2 beat −0.5, −0.3, −0.1 and 0).
     pub v_min: f32,
     /// Highest linear velocity, m/s (reference 2).
     pub v_max: f32,
@@ -472,7 +473,7 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Self {
-            v_min: -0.5,
+            v_min: -0.2,
             v_max: 2.0,
             omega_min: -core::f32::consts::FRAC_PI_2,
             omega_max: core::f32::consts::FRAC_PI_2,

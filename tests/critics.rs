@@ -144,7 +144,10 @@ fn mppi_scene(c: MppiCritic) -> (Vec<Vec<PersonObs>>, LocalMap) {
 
 #[test]
 fn disabling_an_mppi_critic_changes_the_command_and_zeroes_its_cost() {
-    let cfg = PlannerConfig::default();
+    let mut cfg = PlannerConfig::default();
+    // Room to reverse: with the default −0.2 m/s, backing away from the approaching target
+    // saturates at the limit with and without the target clearance, hiding its effect.
+    cfg.limits.v_min = -0.5;
     let command = |p: &Planner| {
         (
             p.mppi().nominal_v()[0].to_bits(),

@@ -10,6 +10,9 @@ fn planner(guard: bool, blind: bool) -> Box<Planner> {
     // Nearly straight motion, so that the scenes below stay head-on.
     c.limits.omega_min = -0.05;
     c.limits.omega_max = 0.05;
+    // Reversing at up to 0.5 m/s (the default allows 0.2), so that backing away from the
+    // target below is MPPI's clear choice.
+    c.limits.v_min = -0.5;
     if blind {
         // MPPI ignores pedestrians: the guard is all that keeps the robot from them.
         c.mppi.w_enc = 0.0;
