@@ -235,14 +235,17 @@ pub struct OcclusionConfig {
     /// While the target has been unseen for at most this long, the robot keeps following
     /// its predicted path (status `Following`).
     pub follow_prediction_ms: Millis,
-    /// Then, for at most this long, it searches (status `Searching`): the target is held at
-    /// its predicted position at [`Self::follow_prediction_ms`] (where it should re-emerge
-    /// from behind its occluder) and the sampler picks the point with the clearest view of
-    /// it; afterwards the target's track is dropped (status `TargetLost`); 0 = no search
-    /// (the target is dropped after the follow phase).
+    /// Then, for at most this long, it searches (status `Searching`): the target is held
+    /// still at its extrapolated position (last seen plus its velocity times the time
+    /// unseen, up to [`Self::max_extrapolation_ms`]: where it should re-emerge from behind
+    /// its occluder) and the sampler picks the point with the clearest view of it;
+    /// afterwards the target's track is dropped (status `TargetLost`); 0 = no search (the
+    /// target is dropped after the follow phase). Default 12 s (on the tuning seeds 6 s →
+    /// 12 s with the extrapolation 3 s → 10 s: mean TSR 81.7 → 87.6 %, CVR unchanged;
+    /// docs/benchmark.md).
     pub search_ms: Millis,
     /// An unseen track is extrapolated at its velocity for at most this long after it was
-    /// last seen (then its position is held).
+    /// last seen (then its position is held). Default 10 s.
     pub max_extrapolation_ms: Millis,
     /// Growth of an unseen pedestrian's encroachment radius (`mppi.d_safe`), metres per
     /// second unseen; 0 = fixed radius until the track is dropped (`predict.max_unseen_s`).
@@ -255,8 +258,8 @@ impl Default for OcclusionConfig {
     fn default() -> Self {
         Self {
             follow_prediction_ms: Millis::new(800),
-            search_ms: Millis::new(6000),
-            max_extrapolation_ms: Millis::new(3000),
+            search_ms: Millis::new(12_000),
+            max_extrapolation_ms: Millis::new(10_000),
             uncertainty_growth: 0.3,
             uncertainty_max: 0.6,
         }

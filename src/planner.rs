@@ -23,10 +23,11 @@ pub enum Status {
     NoFeasibleCandidate,
     /// The target stands still and the robot is close enough: command zero.
     Holding,
-    /// The target has been unseen for longer than `occlusion.follow_prediction_s`: it is
-    /// held where its prediction says it re-emerges and the robot moves to the point with
-    /// the clearest view of it, keeping clear of everyone; after `occlusion.search_s` the
-    /// search gives up and the status becomes [`Status::TargetLost`].
+    /// The target has been unseen for longer than `occlusion.follow_prediction_ms`: it is
+    /// held where its extrapolation has it (up to `occlusion.max_extrapolation_ms` along
+    /// its last velocity) and the robot moves to the point with the clearest view of it,
+    /// keeping clear of everyone; after `occlusion.search_ms` the search gives up and the
+    /// status becomes [`Status::TargetLost`].
     Searching,
     /// The robot pose was not finite: command zero, nothing else done.
     InvalidInput,
