@@ -148,9 +148,11 @@ pub fn spoofed_v1(env: &Env) -> R {
         "after one 0x131 + one 0x151: fw_alive={alive_after} v={v_after:.2} moved={moved:.1}m in 4 s moving_cmds={nz}/{n} in_range={inr:.2} (n={m}); \
          consistent v1 picture (25 x 0x151 in 5 s, no 0x211/0x221): exit={exit:?} (want 3)"
     );
+    // Still following: judged over the next 4 s (distance travelled, moving commands), not
+    // by the one speed sample `v_after` (reported only), which can catch a momentary slow-down
+    // behind the target (0.18 m/s once in CI while the robot travelled 4.3 m in those 4 s).
     check(
         alive_after
-            && v_after > 0.2
             && moved >= 1.5
             && nz * 10 >= n * 8
             && inr >= 0.7
