@@ -152,11 +152,7 @@ pub fn spoofed_v1(env: &Env) -> R {
     // by the one speed sample `v_after` (reported only), which can catch a momentary slow-down
     // behind the target (0.18 m/s once in CI while the robot travelled 4.3 m in those 4 s).
     check(
-        alive_after
-            && moved >= 1.5
-            && nz * 10 >= n * 8
-            && inr >= 0.7
-            && exit == Some(3),
+        alive_after && moved >= 1.5 && nz * 10 >= n * 8 && inr >= 0.7 && exit == Some(3),
         || figs.clone(),
     )?;
     Ok(figs)
