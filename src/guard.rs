@@ -345,6 +345,19 @@ mod tests {
 
     const STILL: Command = Command::ZERO;
 
+    /// The limited speed for command (`v`, `w`) with the footprint centre `off` ahead, the
+    /// base at `start` and one person at `p` walking at `vel`.
+    fn at(
+        cfg: &GuardConfig,
+        off: f32,
+        start: Command,
+        (v, w): (f32, f32),
+        p: (f32, f32),
+        vel: (f32, f32),
+    ) -> f32 {
+        limit_velocity(cfg, &pose(), off, start, v, w, one(p, vel)).0
+    }
+
     fn one(p: (f32, f32), v: (f32, f32)) -> impl Iterator<Item = (Vec2, Vec2)> {
         core::iter::once((Vec2::new(p.0, p.1), Vec2::new(v.0, v.1)))
     }
@@ -431,48 +444,12 @@ mod tests {
     fn footprint_offset_and_turning_are_modelled() {
         let cfg = instant();
         // With the footprint centre 0.25 m ahead the person is nearer: a lower limit.
-        let a = limit_velocity(
-            &cfg,
-            &pose(),
-            0.0,
-            STILL,
-            2.0,
-            0.0,
-            one((1.6, 0.0), (0.0, 0.0)),
-        )
-        .0;
-        let b = limit_velocity(
-            &cfg,
-            &pose(),
-            0.25,
-            STILL,
-            2.0,
-            0.0,
-            one((1.6, 0.0), (0.0, 0.0)),
-        )
-        .0;
+        let a = at(&cfg, 0.0, STILL, (2.0, 0.0), (1.6, 0.0), (0.0, 0.0));
+        let b = at(&cfg, 0.25, STILL, (2.0, 0.0), (1.6, 0.0), (0.0, 0.0));
         assert!(b < a, "{b} < {a}");
         // Turning left toward someone ahead-left limits more than driving straight past.
-        let straight = limit_velocity(
-            &cfg,
-            &pose(),
-            0.0,
-            STILL,
-            2.0,
-            0.0,
-            one((1.5, 0.9), (0.0, 0.0)),
-        )
-        .0;
-        let turning = limit_velocity(
-            &cfg,
-            &pose(),
-            0.0,
-            STILL,
-            2.0,
-            1.0,
-            one((1.5, 0.9), (0.0, 0.0)),
-        )
-        .0;
+        let straight = at(&cfg, 0.0, STILL, (2.0, 0.0), (1.5, 0.9), (0.0, 0.0));
+        let turning = at(&cfg, 0.0, STILL, (2.0, 1.0), (1.5, 0.9), (0.0, 0.0));
         assert!(turning < straight, "{turning} < {straight}");
     }
 
