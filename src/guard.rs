@@ -55,6 +55,12 @@ pub struct GuardConfig {
     /// Reaction time: from the observation to the base starting to brake (default 100 ms,
     /// one control period: the command computed now takes effect in the next period).
     pub reaction_ms: Millis,
+    /// Age of what the planner is told about people when its command starts to act
+    /// (default 100 ms: one control period, the benchmark's one-tick-old scan, and more
+    /// than the firmware's measurement-to-release time): each person is first moved on
+    /// along their velocity by this long (ISO/TS 15066 counts the sensing time in the
+    /// person's approach, S_h = v_h·(T_r + T_s)).
+    pub sensing_ms: Millis,
     /// Clearance kept at standstill, m (default 0.1: the detector's position noise σ
     /// 0.1 m, ISO/TS 15066's intrusion and uncertainty allowance C).
     pub margin: f32,
@@ -79,6 +85,7 @@ impl Default for GuardConfig {
             accel: 1.0,
             accel_omega: 2.0,
             reaction_ms: Millis::new(100),
+            sensing_ms: Millis::new(100),
             margin: 0.1,
             person_decel: 3.0,
             person_radius: 0.3,
@@ -97,6 +104,7 @@ impl GuardConfig {
     /// Checks every field (names them `planner.guard.*`).
     pub fn validate(&self) -> Result<(), ConfigError> {
         duration("planner.guard.reaction_ms", self.reaction_ms, 0, 10_000)?;
+        duration("planner.guard.sensing_ms", self.sensing_ms, 0, 10_000)?;
         positive_upto("planner.guard.decel", self.decel, 100.0)?;
         non_negative_upto("planner.guard.accel", self.accel, 100.0)?;
         non_negative_upto("planner.guard.accel_omega", self.accel_omega, 100.0)?;
@@ -303,6 +311,8 @@ pub fn limit_velocity(
         } else {
             Vec2::zeros()
         };
+        // Where the person is by the time the command acts (the observation's age).
+        let p = p + vel * cfg.sensing_ms.as_secs_f32();
         if (p - origin).norm() > reach + vel.norm() * t_stop {
             continue;
         }
@@ -339,6 +349,7 @@ mod tests {
         GuardConfig {
             accel: 0.0,
             accel_omega: 0.0,
+            sensing_ms: Millis::ZERO,
             ..GuardConfig::default()
         }
     }
@@ -462,6 +473,8 @@ mod tests {
             accel_omega: core::f32::consts::PI,
             half_length: 0.35,
             half_width: 0.275,
+            // The positions as seen now (the tests below are about the base's motion).
+            sensing_ms: Millis::ZERO,
             ..GuardConfig::default()
         }
     }
@@ -553,6 +566,27 @@ mod tests {
             assert_eq!(a, b);
             assert_eq!(a, c);
         }
+    }
+
+    #[test]
+    fn people_walk_on_while_the_observation_ages() {
+        // Someone 3 m ahead walking toward the robot at 1.5 m/s, seen 0.1 s ago: they are
+        // 0.15 m nearer by the time the command acts, so the limit is lower; someone
+        // standing is where they were seen.
+        let fresh = instant();
+        let aged = GuardConfig {
+            sensing_ms: Millis::new(100),
+            ..fresh
+        };
+        let walker = ((3.0, 0.0), (-1.5, 0.0));
+        let a = at(&fresh, 0.0, STILL, (2.0, 0.0), walker.0, walker.1);
+        let b = at(&aged, 0.0, STILL, (2.0, 0.0), walker.0, walker.1);
+        assert!(b < a, "{b} < {a}");
+        let standing = ((2.0, 0.0), (0.0, 0.0));
+        assert_eq!(
+            at(&fresh, 0.0, STILL, (2.0, 0.0), standing.0, standing.1),
+            at(&aged, 0.0, STILL, (2.0, 0.0), standing.0, standing.1)
+        );
     }
 
     #[test]

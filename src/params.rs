@@ -280,6 +280,8 @@ pub const PARAMS: &[Param] = &[
         "fastest the base's turn rate changes toward the command (0 = at once)"),
     p("planner.guard.reaction_ms", "ms", "—", incl(0.0, 10_000.0),
         "observation to braking: one control period"),
+    p("planner.guard.sensing_ms", "ms", "—", incl(0.0, 10_000.0),
+        "age of the people's positions when the command acts: each is moved on along its velocity this long"),
     p("planner.guard.margin", "m", "—", incl(0.0, 10.0),
         "clearance kept at standstill (detector noise σ)"),
     p("planner.guard.person_decel", "m/s²", "—", incl(0.0, 100.0),

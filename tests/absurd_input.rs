@@ -162,8 +162,9 @@ fn target_standing_on_the_robot() {
 /// The target walks at 1 m/s along +x from 0.5 m behind the robot, through it, to 0.4 m
 /// ahead. Seen once (no speed yet) within reach: hold. Then it is followed: the point is in
 /// the semi-annulus behind it, so behind the robot; while the target is still behind the
-/// robot's centre MPPI would back into them and the guard holds the robot (turning only);
-/// once it is level or ahead, the robot backs away (out of the target's way) rather than
+/// robot's centre (as the guard has it: moved on by the observation's age) MPPI would back
+/// into them and the guard holds the robot (turning only); once it is level or ahead, the
+/// robot backs away (out of the target's way) rather than
 /// driving into the target.
 #[test]
 fn target_walking_through_the_robot() {
@@ -184,7 +185,9 @@ fn target_walking_through_the_robot() {
             "cycle {k}: point {point:?} not behind the target in the semi-annulus"
         );
         assert!(point.x < 0.0, "cycle {k}: the point is behind the robot");
-        let tx = -0.5 + 0.1 * k as f32;
+        // Where the guard has the target when the command acts: moved on at its 1 m/s by
+        // the age of the observation (`guard.sensing_ms`).
+        let tx = -0.5 + 0.1 * k as f32 + p.config().guard.sensing_ms.as_secs_f32();
         if tx < -1e-3 {
             // Backing towards a target still behind the robot's centre, overlapping its
             // rear, would drive into them: the speed-and-separation guard refuses.
