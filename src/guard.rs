@@ -9,9 +9,12 @@
 //! people behind. Only what the planner was told is used (the track table's current
 //! positions and velocities, an unseen track extrapolated as in the predictions).
 //!
-//! The rule, [`stop_fits`]: the robot keeps its commanded speed `v` for the reaction time
-//! `t_r`, then brakes at `a` to standstill, turning at its commanded rate; during that
-//! motion (sampled every [`SAMPLE_S`]) its footprint must stay `margin` clear of every
+//! The rule, [`stop_fits`]: for the reaction time `t_r` the base goes from the velocity it
+//! has toward the command (at most at `accel` and `accel_omega`; with both 0, as if it had
+//! the command already), then brakes at `a` to standstill, its turn rate still moving
+//! toward the commanded one; everyone is first moved on along their velocity by the age of
+//! the observation (`sensing_ms`, in [`limit_velocity`]); during that motion (sampled every
+//! [`SAMPLE_S`]) its footprint must stay `margin` clear of every
 //! person it is moving toward, whether the person keeps walking at their observed velocity
 //! (ISO/TS 15066's S_h = v_h·(T_r + T_s): their own travel toward the robot during its
 //! reaction and stop) or stops as hard as a walker can (a person ahead walking away is
@@ -22,7 +25,7 @@
 //! v·t_r + v²/(2a) + c·(t_r + v/a) ≤ g − margin
 //! ```
 //!
-//! for clearance `g` and closing speed `c`. [`limit_velocity`] finds the largest speed in
+//! for clearance `g` and closing speed `c`, with the base already at `v`. [`limit_velocity`] finds the largest speed in
 //! the commanded direction for which the stop fits (the command unchanged when it already
 //! does). A person beside or behind the direction of travel, or reaching the robot only
 //! after it has stopped, does not limit it: that contact would be theirs, and a robot that
@@ -197,7 +200,9 @@ pub fn turn_rate(cfg: &GuardConfig, w0: f32, w_cmd: f32, t: f32) -> f32 {
 /// whether they keep walking at their velocity or stop ([`person_at`]). People it moves
 /// away from, and anyone after the robot has stopped, do not count: that contact would be
 /// theirs. A present velocity against the direction of travel counts as standing (the
-/// base reverses through zero); a non-finite one as the command itself.
+/// base reverses through zero); a non-finite one as the command itself. `people` are
+/// (position, velocity) as they are when the command acts ([`limit_velocity`] moves them
+/// on by `sensing_ms` first).
 pub fn stop_fits(
     cfg: &GuardConfig,
     pose: &Pose2,
