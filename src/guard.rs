@@ -25,15 +25,17 @@
 //! v·t_r + v²/(2a) + c·(t_r + v/a) ≤ g − margin
 //! ```
 //!
-//! for clearance `g` and closing speed `c`, with the base already at `v`. [`limit_velocity`] finds the largest speed in
-//! the commanded direction for which the stop fits (the command unchanged when it already
-//! does). A person beside or behind the direction of travel, or reaching the robot only
+//! for clearance `g` and closing speed `c`, with the base already at `v`.
+//! [`limit_velocity`] finds the largest speed in the commanded direction for which the stop
+//! fits (the command unchanged when it already does); [`limit_command`] applies it to a
+//! command against everyone predicted. A person beside or behind the direction of travel, or reaching the robot only
 //! after it has stopped, does not limit it: that contact would be theirs, and a robot that
 //! stops for everyone walking toward it would never move in a crowd.
 //! Allocation-free and bounded: at most [`crate::capacity::MAX_PEOPLE`] people, at most
 //! [`MAX_SAMPLES`] samples per check, 1 + [`BISECTIONS`] checks.
 
 use crate::config::{duration, non_negative_upto, positive_upto, ConfigError};
+use crate::predict::Predictions;
 use crate::types::{Command, Millis, Pose2, Vec2};
 use serde::{Deserialize, Serialize};
 
@@ -337,6 +339,27 @@ pub fn limit_velocity(
         }
     }
     (v.signum() * lo, lo)
+}
+
+/// The guard on `cmd` against everyone in `preds` (each one's position now, `path[0]`, and
+/// velocity): `cmd` with its linear velocity limited by [`limit_velocity`] (the angular
+/// rate unchanged), and the limit (∞ when nothing limits it or the guard is off). `start`
+/// is the base's present velocity. The one entry point of the planner and of the
+/// benchmark's baselines.
+pub fn limit_command(
+    cfg: &GuardConfig,
+    pose: &Pose2,
+    body_offset: f32,
+    start: Command,
+    cmd: Command,
+    preds: &Predictions,
+) -> (Command, f32) {
+    if !cfg.enabled {
+        return (cmd, f32::INFINITY);
+    }
+    let people = preds.iter().map(|q| (q.path[0], q.velocity));
+    let (v, limit) = limit_velocity(cfg, pose, body_offset, start, cmd.v, cmd.omega, people);
+    (Command::new(v, cmd.omega), limit)
 }
 
 #[cfg(test)]

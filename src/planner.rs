@@ -188,9 +188,10 @@ impl Planner {
         &self.tracks
     }
 
-    /// Tells the planner the robot's measured velocity (odometry). With an acceleration
-    /// bound configured, the next cycle's rollouts start from it; without one it is unused.
-    /// Non-finite values are ignored.
+    /// Tells the planner the robot's measured velocity (odometry). The next cycle's guard
+    /// models the stop from it (`guard.accel`, `guard.accel_omega`) and, with an
+    /// acceleration bound configured, its rollouts start from it. Without it both use the
+    /// planner's last output. Non-finite values are ignored.
     pub fn set_measured_velocity(&mut self, velocity: Command) {
         self.mppi.set_current(velocity);
     }
@@ -226,17 +227,15 @@ impl Planner {
         if !g.enabled || !cmd.v.is_finite() {
             return cmd;
         }
-        let p = &self.preds;
-        let people = p.iter().map(|q| (q.path[0], q.velocity));
-        let (mut v, limit) = crate::guard::limit_velocity(
+        let (guarded, limit) = crate::guard::limit_command(
             g,
             robot,
             self.cfg.mppi.body_offset,
             start,
-            cmd.v,
-            cmd.omega,
-            people,
+            cmd,
+            &self.preds,
         );
+        let mut v = guarded.v;
         self.diag.guard_limit = limit;
         let a = self.cfg.limits.accel_v;
         if a > 0.0 && start.v * cmd.v > 0.0 {

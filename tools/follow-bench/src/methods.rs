@@ -298,21 +298,15 @@ impl Tracker {
         drop(keep);
         // The same speed-and-separation guard as the planner's (`adap_rpf::guard`): a
         // safety layer of the robot, not part of either method.
-        if !cfg.guard.enabled {
-            return cmd;
-        }
-        let p = &self.preds;
-        let people = p.iter().map(|q| (q.path[0], q.velocity));
-        let (v, _) = adap_rpf::guard::limit_velocity(
+        let (cmd, _) = adap_rpf::guard::limit_command(
             &cfg.guard,
             &robot,
             m.body_offset,
             velocity,
-            cmd.v,
-            cmd.omega,
-            people,
+            cmd,
+            &self.preds,
         );
-        Command::new(v, cmd.omega)
+        cmd
     }
 
     fn rollout(&self) -> Vec<V2> {
