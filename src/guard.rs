@@ -1,4 +1,4 @@
-//! Speed-and-separation guard: the last filter on the planner's linear velocity.
+//! Speed-and-separation guard: the last filter on the planner's command.
 //!
 //! MPPI trades collision risk against goal tracking in a cost; this module is the hard rule
 //! behind it, after ISO/TS 15066's speed-and-separation monitoring (and ISO 13482 for
@@ -11,15 +11,18 @@
 //!
 //! The rule, [`stop_fits`]: for the reaction time `t_r` the base goes from the velocity it
 //! has toward the command (at most at `accel` and `accel_omega`; with both 0, as if it had
-//! the command already), then brakes at `a` to standstill, its turn rate still moving
-//! toward the commanded one; everyone is first moved on along their velocity by the age of
-//! the observation (`sensing_ms`, in [`limit_velocity`]); during that motion (sampled every
-//! [`SAMPLE_S`]) its footprint must stay `margin` clear of every
-//! person it is moving toward, whether the person keeps walking at their observed velocity
-//! (ISO/TS 15066's S_h = v_h·(T_r + T_s): their own travel toward the robot during its
-//! reaction and stop) or stops as hard as a walker can (a person ahead walking away is
-//! credited with no more than their own stopping distance, as the leading road user in the
-//! RSS safe distance, Shalev-Shwartz et al. 2017). Head-on, this is
+//! the command already), then brakes at `a` to standstill and its turn at `accel_omega`
+//! (with 0, the turn goes on at the command until the travel stops); everyone is first
+//! moved on along their velocity by the age of the observation (`sensing_ms`, in
+//! [`limit_velocity`]); during that motion (sampled every [`SAMPLE_S`]) its footprint must
+//! stay `margin` clear of every person it is moving toward (ahead of the footprint centre
+//! in the direction of travel; for a turn on the spot, `v` = 0, everyone whose gap the
+//! turn's sweep has closed: the gap against the footprint left where it was is larger),
+//! whether the person keeps walking at their observed velocity (ISO/TS 15066's S_h =
+//! v_h·(T_r + T_s): their own travel toward the robot during its reaction and stop) or
+//! stops as hard as a walker can (a person ahead walking away is credited with no more than
+//! their own stopping distance, as the leading road user in the RSS safe distance,
+//! Shalev-Shwartz et al. 2017). Head-on, this is
 //!
 //! ```text
 //! v·t_r + v²/(2a) + c·(t_r + v/a) ≤ g − margin
@@ -28,11 +31,13 @@
 //! for clearance `g` and closing speed `c`, with the base already at `v`.
 //! [`limit_velocity`] finds the largest speed in the commanded direction for which the stop
 //! fits (the command unchanged when it already does); [`limit_command`] applies it to a
-//! command against everyone predicted. A person beside or behind the direction of travel, or reaching the robot only
-//! after it has stopped, does not limit it: that contact would be theirs, and a robot that
-//! stops for everyone walking toward it would never move in a crowd.
-//! Allocation-free and bounded: at most [`crate::capacity::MAX_PEOPLE`] people, at most
-//! [`MAX_SAMPLES`] samples per check, 1 + [`BISECTIONS`] checks.
+//! command against everyone predicted, and when the speed is cut to zero [`limit_turn`]
+//! limits a turn on the spot whose sweep does not fit. A person beside or behind the
+//! direction of travel (a turn on the spot: whom its sweep does not bring closer), or who
+//! reaches the robot only after it has stopped, does not limit it: that contact would be
+//! theirs, and a robot that stops for everyone walking toward it would never move in a
+//! crowd. Allocation-free and bounded: at most [`crate::capacity::MAX_PEOPLE`] people, at
+//! most [`MAX_SAMPLES`] samples per check, 2·(1 + [`BISECTIONS`]) checks (speed, then turn).
 
 use crate::config::{duration, non_negative_upto, positive_upto, ConfigError};
 use crate::predict::Predictions;
@@ -192,16 +197,47 @@ pub fn turn_rate(cfg: &GuardConfig, w0: f32, w_cmd: f32, t: f32) -> f32 {
     w0 + (w_cmd - w0).clamp(-step, step)
 }
 
+/// The turn rate `t` seconds into the guard's motion: toward the command while the base
+/// reacts ([`turn_rate`]), then from `w_r` (its value at `t_r`) braking to zero at
+/// `accel_omega`, rad/s. With `accel_omega` 0 (the base has the command at once, the model
+/// before) the commanded rate all along.
+pub fn braking_turn_rate(
+    cfg: &GuardConfig,
+    w0: f32,
+    w_cmd: f32,
+    w_r: f32,
+    t_r: f32,
+    t: f32,
+) -> f32 {
+    if t <= t_r || !(cfg.accel_omega > 0.0) {
+        turn_rate(cfg, w0, w_cmd, t)
+    } else {
+        let left = (w_r.abs() - cfg.accel_omega * (t - t_r)).max(0.0);
+        left.copysign(w_r)
+    }
+}
+
+/// `w` (world frame) in the body frame of a robot heading (`cos`, `sin`).
+fn to_body(w: Vec2, cos: f32, sin: f32) -> Vec2 {
+    Vec2::new(w.x * cos + w.y * sin, -w.x * sin + w.y * cos)
+}
+
+/// A gap counts as closed by the robot when it is smaller than the standing robot's by
+/// more than this, m (float noise).
+const GAP_EPS: f32 = 1e-4;
+
 /// Does the stop after command (`v`, `omega`) fit? `v`'s sign is the direction of travel;
 /// `start` is the base's present velocity (measured, or the last command). The robot, from
 /// `pose` with its footprint centre `body_offset` ahead, moves for `reaction_s` from its
 /// present speed toward the command ([`reaction_speed`]), then brakes at `decel` to
-/// standstill, its turn rate moving toward `omega` ([`turn_rate`]) all along; every
-/// `SAMPLE_S` of that motion, each person it is moving toward (ahead of the footprint
-/// centre in the direction of travel) must be at least `margin` from the footprint,
+/// standstill, its turn rate moving toward `omega` while it reacts and then braking
+/// ([`braking_turn_rate`]); every `SAMPLE_S` of that motion, each person it is moving
+/// toward (ahead of the footprint centre in the direction of travel; with `v` = 0, each
+/// person whose gap the turn's sweep has closed) must be at least `margin` from the footprint,
 /// whether they keep walking at their velocity or stop ([`person_at`]). People it moves
 /// away from, and anyone after the robot has stopped, do not count: that contact would be
-/// theirs. A present velocity against the direction of travel counts as standing (the
+/// theirs. With `v` = 0 the motion is the turn and the stop of the present travel. A
+/// present velocity against the direction of travel counts as standing (the
 /// base reverses through zero); a non-finite one as the command itself. `people` are
 /// (position, velocity) as they are when the command acts ([`limit_velocity`] moves them
 /// on by `sensing_ms` first).
@@ -214,12 +250,12 @@ pub fn stop_fits(
     omega: f32,
     people: &[(Vec2, Vec2)],
 ) -> bool {
-    let speed = v.abs();
-    if !(speed > 0.0) {
+    let speed = if v.is_finite() { v.abs() } else { 0.0 };
+    let omega = if omega.is_finite() { omega } else { 0.0 };
+    if !(speed > 0.0) && omega == 0.0 {
         return true;
     }
     let dir = if v < 0.0 { -1.0 } else { 1.0 };
-    let omega = if omega.is_finite() { omega } else { 0.0 };
     let s0 = if start.v.is_finite() {
         (dir * start.v).max(0.0)
     } else {
@@ -232,7 +268,14 @@ pub fn stop_fits(
     };
     let t_r = cfg.reaction_s();
     let s_r = reaction_speed(cfg, s0, speed, t_r);
-    let t_stop = t_r + s_r / cfg.decel;
+    // The motion ends when both the travel and the turn have stopped.
+    let w_r = turn_rate(cfg, w0, omega, t_r);
+    let t_turn = if cfg.accel_omega > 0.0 {
+        t_r + w_r.abs() / cfg.accel_omega
+    } else {
+        t_r
+    };
+    let t_stop = (t_r + s_r / cfg.decel).max(t_turn);
     // Speed profile: toward the command while reacting, then braking at `decel`.
     let sp = |t: f32| {
         if t <= t_r {
@@ -243,6 +286,8 @@ pub fn stop_fits(
     };
     let mut theta = pose.theta;
     let mut pos = Vec2::new(pose.x, pose.y);
+    let (sin0, cos0) = (libm::sinf(theta), libm::cosf(theta));
+    let centre0 = pos + Vec2::new(cos0, sin0) * body_offset;
     let mut t = 0.0f32;
     for _ in 0..MAX_SAMPLES {
         if !(t < t_stop) {
@@ -251,7 +296,8 @@ pub fn stop_fits(
         let t1 = (t + SAMPLE_S).min(t_stop);
         // Mean speed and turn rate over [t, t1] (trapezoid).
         let ds = 0.5 * (sp(t) + sp(t1)) * (t1 - t);
-        let dth = 0.5 * (turn_rate(cfg, w0, omega, t) + turn_rate(cfg, w0, omega, t1)) * (t1 - t);
+        let wr = |t: f32| braking_turn_rate(cfg, w0, omega, w_r, t_r, t);
+        let dth = 0.5 * (wr(t) + wr(t1)) * (t1 - t);
         let mid = theta + 0.5 * dth;
         pos += Vec2::new(libm::cosf(mid), libm::sinf(mid)) * (dir * ds);
         theta += dth;
@@ -260,12 +306,22 @@ pub fn stop_fits(
         let centre = pos + Vec2::new(cos, sin) * body_offset;
         for &(p, vel) in people {
             for stopping in [false, true] {
-                let w = person_at(p, vel, t, stopping, cfg) - centre;
-                let rel = Vec2::new(w.x * cos + w.y * sin, -w.x * sin + w.y * cos);
-                if !(dir * rel.x > 0.0) {
+                let q = person_at(p, vel, t, stopping, cfg);
+                let gap = footprint_gap(to_body(q - centre, cos, sin), cfg);
+                if !(gap < cfg.margin) {
                     continue;
                 }
-                if footprint_gap(rel, cfg) < cfg.margin {
+                // Someone ahead of the footprint centre in the direction of travel counts;
+                // so does anyone whose gap the robot's own motion (travel and turn, as a
+                // turn's sweep) has closed: the same person against the footprint left
+                // where it was.
+                let rel = to_body(q - centre, cos, sin);
+                let counts = if speed > 0.0 {
+                    dir * rel.x > 0.0
+                } else {
+                    gap < footprint_gap(to_body(q - centre0, cos0, sin0), cfg) - GAP_EPS
+                };
+                if counts {
                     return false;
                 }
             }
@@ -291,13 +347,38 @@ pub fn limit_velocity(
     if !(v.abs() > 0.0) || !v.is_finite() {
         return (v, f32::INFINITY);
     }
-    // Only people who could be reached within the stop: robot travel plus their walk, at
-    // the faster of the command and the present speed.
     let s_max = if start.v.is_finite() {
         v.abs().max(start.v.abs())
     } else {
         v.abs()
     };
+    let near = near_people(cfg, pose, body_offset, s_max, people);
+    let near = near.as_slice();
+    if stop_fits(cfg, pose, body_offset, start, v, omega, near) {
+        return (v, f32::INFINITY);
+    }
+    let (mut lo, mut hi) = (0.0f32, v.abs());
+    for _ in 0..BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        if stop_fits(cfg, pose, body_offset, start, v.signum() * mid, omega, near) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (v.signum() * lo, lo)
+}
+
+/// The people (moved on by `sensing_ms`) who could be reached within a stop from speed
+/// `s_max`: robot travel plus the footprint's reach plus their walk. Non-finite positions
+/// are dropped, non-finite velocities read as standing; at most [`CAP`].
+fn near_people(
+    cfg: &GuardConfig,
+    pose: &Pose2,
+    body_offset: f32,
+    s_max: f32,
+    people: impl Iterator<Item = (Vec2, Vec2)>,
+) -> heapless::Vec<(Vec2, Vec2), CAP> {
     let t_stop = cfg.reaction_s() + s_max / cfg.decel;
     let reach = stop_distance(s_max, cfg.decel, cfg.reaction_s())
         + libm::sqrtf(cfg.half_length * cfg.half_length + cfg.half_width * cfg.half_width)
@@ -325,25 +406,58 @@ pub fn limit_velocity(
         }
         let _ = near.push((p, vel));
     }
-    let near = near.as_slice();
-    if stop_fits(cfg, pose, body_offset, start, v, omega, near) {
-        return (v, f32::INFINITY);
+    near
+}
+
+/// The turn rate of a robot commanded to stand (`v` = 0) limited so that the sweep of its
+/// footprint while it turns and stops fits ([`stop_fits`] with `v` = 0): `omega`
+/// unchanged when it fits, else the largest rate of the same sign that does (bisection,
+/// [`BISECTIONS`] steps). People as for [`limit_velocity`].
+pub fn limit_turn(
+    cfg: &GuardConfig,
+    pose: &Pose2,
+    body_offset: f32,
+    start: Command,
+    omega: f32,
+    people: impl Iterator<Item = (Vec2, Vec2)>,
+) -> f32 {
+    if !(omega.abs() > 0.0) || !omega.is_finite() {
+        return omega;
     }
-    let (mut lo, mut hi) = (0.0f32, v.abs());
+    let s_max = if start.v.is_finite() {
+        start.v.abs()
+    } else {
+        0.0
+    };
+    let near = near_people(cfg, pose, body_offset, s_max, people);
+    let near = near.as_slice();
+    if stop_fits(cfg, pose, body_offset, start, 0.0, omega, near) {
+        return omega;
+    }
+    let (mut lo, mut hi) = (0.0f32, omega.abs());
     for _ in 0..BISECTIONS {
         let mid = 0.5 * (lo + hi);
-        if stop_fits(cfg, pose, body_offset, start, v.signum() * mid, omega, near) {
+        if stop_fits(
+            cfg,
+            pose,
+            body_offset,
+            start,
+            0.0,
+            omega.signum() * mid,
+            near,
+        ) {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    (v.signum() * lo, lo)
+    omega.signum() * lo
 }
 
 /// The guard on `cmd` against everyone in `preds` (each one's position now, `path[0]`, and
-/// velocity): `cmd` with its linear velocity limited by [`limit_velocity`] (the angular
-/// rate unchanged), and the limit (∞ when nothing limits it or the guard is off). `start`
+/// velocity): `cmd` with its linear velocity limited by [`limit_velocity`] and, when that
+/// leaves it standing, its turn rate by [`limit_turn`]; and the speed limit (∞ when nothing
+/// limits the speed or the guard is off). `start`
 /// is the base's present velocity. The one entry point of the planner and of the
 /// benchmark's baselines.
 pub fn limit_command(
@@ -357,9 +471,15 @@ pub fn limit_command(
     if !cfg.enabled {
         return (cmd, f32::INFINITY);
     }
-    let people = preds.iter().map(|q| (q.path[0], q.velocity));
-    let (v, limit) = limit_velocity(cfg, pose, body_offset, start, cmd.v, cmd.omega, people);
-    (Command::new(v, cmd.omega), limit)
+    let people = || preds.iter().map(|q| (q.path[0], q.velocity));
+    let (v, limit) = limit_velocity(cfg, pose, body_offset, start, cmd.v, cmd.omega, people());
+    // Standing, the turn itself may sweep the footprint into someone.
+    let omega = if v == 0.0 {
+        limit_turn(cfg, pose, body_offset, start, cmd.omega, people())
+    } else {
+        cmd.omega
+    };
+    (Command::new(v, omega), limit)
 }
 
 #[cfg(test)]
@@ -534,6 +654,58 @@ mod tests {
             limit_velocity(&cfg, &pose(), 0.25, base, 2.0, -1.5, far).0,
             2.0
         );
+    }
+
+    #[test]
+    fn a_turn_that_sweeps_the_footprint_into_someone_is_limited() {
+        // Someone standing just off the front-left corner of a standing robot. Turning
+        // left on the spot sweeps the corner into them; a turn on the spot always passed
+        // before (only the speed was limited).
+        let cfg = bench_robot();
+        let spot = (0.25 + 0.35 + 0.1, 0.275 + 0.3 + 0.05);
+        let person = || one(spot, (0.0, 0.0));
+        let near = [(Vec2::new(spot.0, spot.1), Vec2::zeros())];
+        assert!(!stop_fits(&cfg, &pose(), 0.25, STILL, 0.0, 1.57, &near));
+        assert!(stop_fits(&cfg, &pose(), 0.25, STILL, 0.0, -1.57, &near));
+        // The turn rate is limited, to a slower turn that fits rather than to zero when
+        // one does; turning away passes unchanged.
+        let w = limit_turn(&cfg, &pose(), 0.25, STILL, 1.57, person());
+        assert!((0.0..1.57).contains(&w), "{w}");
+        assert!(stop_fits(&cfg, &pose(), 0.25, STILL, 0.0, w, &near));
+        assert_eq!(
+            limit_turn(&cfg, &pose(), 0.25, STILL, -1.57, person()),
+            -1.57
+        );
+        // Someone walking into a robot that turns away does not limit the turn: the gap
+        // is closed by them, not by the robot's sweep.
+        let walker = || one((0.25 + 0.35 + 0.1, 0.6), (-1.0, -1.0));
+        assert_eq!(limit_turn(&cfg, &pose(), 0.25, STILL, -1.0, walker()), -1.0);
+        // Nobody near: unchanged.
+        assert_eq!(
+            limit_turn(&cfg, &pose(), 0.25, STILL, 1.57, core::iter::empty()),
+            1.57
+        );
+    }
+
+    #[test]
+    fn the_turn_brakes_with_the_travel() {
+        // After the reaction time the turn rate falls to zero at accel_omega (π rad/s²
+        // from 1.5 rad/s: 0.48 s); with accel_omega 0 it stays the command.
+        let cfg = bench_robot();
+        let w_r = turn_rate(&cfg, 1.5, 1.5, 0.1);
+        assert_eq!(braking_turn_rate(&cfg, 1.5, 1.5, w_r, 0.1, 0.05), 1.5);
+        let mid = braking_turn_rate(&cfg, 1.5, 1.5, w_r, 0.1, 0.3);
+        assert!(
+            (mid - (1.5 - core::f32::consts::PI * 0.2)).abs() < 1e-5,
+            "{mid}"
+        );
+        assert_eq!(braking_turn_rate(&cfg, 1.5, 1.5, w_r, 0.1, 1.0), 0.0);
+        assert_eq!(braking_turn_rate(&cfg, -1.5, -1.5, -1.5, 0.1, 1.0), 0.0);
+        let at_once = GuardConfig {
+            accel_omega: 0.0,
+            ..cfg
+        };
+        assert_eq!(braking_turn_rate(&at_once, 0.0, 1.5, 1.5, 0.1, 1.0), 1.5);
     }
 
     #[test]

@@ -235,17 +235,18 @@ impl Planner {
             cmd,
             &self.preds,
         );
-        let mut v = guarded.v;
         self.diag.guard_limit = limit;
-        let a = self.cfg.limits.accel_v;
-        if a > 0.0 && start.v * cmd.v > 0.0 {
-            let floor = start.v.abs() - a * self.cfg.dt();
-            if v.abs() < floor {
-                v = cmd.v.signum() * floor.min(cmd.v.abs());
-            }
-        }
-        let out = Command::new(v, cmd.omega);
-        if v != cmd.v {
+        // Under an acceleration bound, brake no harder than it allows.
+        let dt = self.cfg.dt();
+        let v = bounded_brake(guarded.v, cmd.v, start.v, self.cfg.limits.accel_v * dt);
+        let omega = bounded_brake(
+            guarded.omega,
+            cmd.omega,
+            start.omega,
+            self.cfg.limits.accel_omega * dt,
+        );
+        let out = Command::new(v, omega);
+        if v != cmd.v || omega != cmd.omega {
             self.mppi.set_current(out);
         }
         out
@@ -413,6 +414,19 @@ impl Planner {
         let cmd = self.guard(&obs.robot, start, cmd);
         self.finish(cmd, status)
     }
+}
+
+/// `limited` (the guard's cut of `wanted`) raised, where needed, to what a base at
+/// `current` can reach braking by at most `step` (> 0; 0 = no bound) in one cycle, never
+/// beyond `wanted`; only when `wanted` keeps `current`'s sign.
+fn bounded_brake(limited: f32, wanted: f32, current: f32, step: f32) -> f32 {
+    if step > 0.0 && current * wanted > 0.0 {
+        let floor = current.abs() - step;
+        if limited.abs() < floor {
+            return wanted.signum() * floor.min(wanted.abs());
+        }
+    }
+    limited
 }
 
 /// True when a target unseen for `unseen_s` seconds is being searched for: a search is

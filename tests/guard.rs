@@ -119,3 +119,51 @@ fn backing_away_from_the_target_into_someone_behind_is_refused() {
         on.command
     );
 }
+
+/// The target walks away on the robot's left and MPPI (blind to pedestrians, forward
+/// only) turns toward it; someone stands just off the left side of the front, inside the
+/// stop margin, so the guard stops the travel. Turning in place sweeps the front
+/// corner into them: the guard limits the turn rate too (before, it limited only the
+/// speed, and a turn on the spot always passed).
+#[test]
+fn a_turn_on_the_spot_into_someone_is_limited() {
+    fn last(guard: bool) -> Command {
+        let mut c = PlannerConfig::default();
+        c.guard.enabled = guard;
+        c.mppi.w_enc = 0.0;
+        c.mppi.w_collision = 0.0;
+        // Forward only, so that the person ahead of the centre limits the speed.
+        c.limits.v_min = 0.0;
+        let mut p = Box::new(Planner::new(c).unwrap());
+        let mut out = Command::ZERO;
+        for k in 0..6 {
+            let walked = 0.1 * k as f32;
+            let people = [
+                PersonObs::new(1, 0.5, 2.0 + walked),
+                PersonObs::new(2, 0.25, 0.66),
+            ];
+            out = p
+                .update(&Observation {
+                    time: Instant::from_millis(k * 100),
+                    robot: Pose2::new(0.0, 0.0, 0.0),
+                    target_id: Some(1),
+                    people: &people,
+                    map: None,
+                })
+                .command;
+        }
+        out
+    }
+    let off = last(false);
+    let on = last(true);
+    println!("guard off {off:?}, on {on:?}");
+    assert!(
+        off.omega > 0.15,
+        "MPPI turns left toward the target: {off:?}"
+    );
+    assert!(on.v.abs() < 1e-6, "the guard stops the travel: {on:?}");
+    assert!(
+        on.omega < 0.5 * off.omega,
+        "and limits the turn: {on:?} vs {off:?}"
+    );
+}
