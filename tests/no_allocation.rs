@@ -168,3 +168,60 @@ fn no_allocation_with_a_map() {
         "the map term must have run ({cells}, {steps})"
     );
 }
+
+/// The guard's turn check (`guard::limit_turn`) in the loop: the scene of
+/// `tests/guard.rs` (MPPI blind to pedestrians turns toward a target on its left, someone
+/// stands off the front-left corner), so the guard stops the travel and limits the turn in
+/// the counted cycles; and the function itself at full capacity.
+#[test]
+fn no_allocation_in_the_guards_turn_check() {
+    use adap_rpf::guard::limit_turn;
+    use adap_rpf::{Command, Instant, Observation, PersonObs, Pose2, Vec2};
+    let mut c = PlannerConfig::default();
+    c.mppi.w_enc = 0.0;
+    c.mppi.w_collision = 0.0;
+    c.limits.v_min = 0.0;
+    let mut p = Box::new(Planner::new(c).unwrap());
+    let ring: Vec<(Vec2, Vec2)> = (0..MAX_PEOPLE)
+        .map(|i| {
+            let a = i as f32 * std::f32::consts::TAU / MAX_PEOPLE as f32;
+            (Vec2::new(0.9 * a.cos(), 0.9 * a.sin()), Vec2::zeros())
+        })
+        .collect();
+    let g = c.guard;
+    let ((limited, turn), a, f) = counted(|| {
+        let mut limited = 0;
+        let mut out = Command::ZERO;
+        for k in 0..6 {
+            let walked = 0.1 * k as f32;
+            let people = [
+                PersonObs::new(1, 0.5, 2.0 + walked),
+                PersonObs::new(2, 0.25, 0.66),
+            ];
+            out = p
+                .update(&Observation {
+                    time: Instant::from_millis(k * 100),
+                    robot: Pose2::new(0.0, 0.0, 0.0),
+                    target_id: Some(1),
+                    people: &people,
+                    map: None,
+                })
+                .command;
+            if out.v == 0.0 {
+                limited += 1;
+            }
+        }
+        let robot = Pose2::new(0.0, 0.0, 0.0);
+        let turn = limit_turn(&g, &robot, 0.0, Command::ZERO, 1.5, ring.iter().copied());
+        (limited, (turn, out))
+    });
+    println!(
+        "turn check: {limited} cycles standing, last {:?}, ring turn {:.3}",
+        turn.1, turn.0
+    );
+    assert_eq!((a, f), (0, 0), "allocations in the guard's turn check");
+    assert!(
+        limited > 0 && turn.1.omega.abs() < 0.75,
+        "the turn check acted: {turn:?}"
+    );
+}
