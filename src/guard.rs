@@ -352,7 +352,14 @@ pub fn limit_velocity(
     } else {
         v.abs()
     };
-    let near = near_people(cfg, pose, body_offset, s_max, people);
+    let near = near_people(
+        cfg,
+        pose,
+        body_offset,
+        s_max,
+        turn_max(start, omega),
+        people,
+    );
     let near = near.as_slice();
     if stop_fits(cfg, pose, body_offset, start, v, omega, near) {
         return (v, f32::INFINITY);
@@ -370,16 +377,24 @@ pub fn limit_velocity(
 }
 
 /// The people (moved on by `sensing_ms`) who could be reached within a stop from speed
-/// `s_max`: robot travel plus the footprint's reach plus their walk. Non-finite positions
+/// `s_max` and turn rate `w_max`: robot travel plus the footprint's reach plus their walk
+/// while the robot moves. Non-finite positions
 /// are dropped, non-finite velocities read as standing; at most [`CAP`].
 fn near_people(
     cfg: &GuardConfig,
     pose: &Pose2,
     body_offset: f32,
     s_max: f32,
+    w_max: f32,
     people: impl Iterator<Item = (Vec2, Vec2)>,
 ) -> heapless::Vec<(Vec2, Vec2), CAP> {
-    let t_stop = cfg.reaction_s() + s_max / cfg.decel;
+    // The motion lasts until both the travel and the turn have stopped.
+    let t_turn = if cfg.accel_omega > 0.0 {
+        w_max / cfg.accel_omega
+    } else {
+        0.0
+    };
+    let t_stop = cfg.reaction_s() + (s_max / cfg.decel).max(t_turn);
     let reach = stop_distance(s_max, cfg.decel, cfg.reaction_s())
         + libm::sqrtf(cfg.half_length * cfg.half_length + cfg.half_width * cfg.half_width)
         + body_offset.abs()
@@ -409,6 +424,13 @@ fn near_people(
     near
 }
 
+/// The larger of the present and the commanded turn rate's size (a non-finite one counts
+/// as 0), rad/s.
+fn turn_max(start: Command, omega: f32) -> f32 {
+    let f = |w: f32| if w.is_finite() { w.abs() } else { 0.0 };
+    f(start.omega).max(f(omega))
+}
+
 /// The turn rate of a robot commanded to stand (`v` = 0) limited so that the sweep of its
 /// footprint while it turns and stops fits ([`stop_fits`] with `v` = 0): `omega`
 /// unchanged when it fits, else the largest rate of the same sign that does (bisection,
@@ -429,7 +451,14 @@ pub fn limit_turn(
     } else {
         0.0
     };
-    let near = near_people(cfg, pose, body_offset, s_max, people);
+    let near = near_people(
+        cfg,
+        pose,
+        body_offset,
+        s_max,
+        turn_max(start, omega),
+        people,
+    );
     let near = near.as_slice();
     if stop_fits(cfg, pose, body_offset, start, 0.0, omega, near) {
         return omega;
@@ -685,6 +714,22 @@ mod tests {
             limit_turn(&cfg, &pose(), 0.25, STILL, 1.57, core::iter::empty()),
             1.57
         );
+    }
+
+    #[test]
+    fn people_who_reach_the_sweep_while_the_turn_stops_are_checked() {
+        // Standing, turning left at 1.5 rad/s, asked to go on: the turn takes
+        // 0.1 + 1.5/π ≈ 0.58 s to stop. Someone 1.3 m to the left walks toward the robot at
+        // 1.2 m/s: beyond the reach of a stop of the travel alone (0.1 s: footprint reach
+        // 1.10 m plus 0.12 m of walk), within that of the turn's; the sweep meets them.
+        let cfg = bench_robot();
+        let start = Command::new(0.0, 1.5);
+        let walker = || one((0.0, 1.3), (0.0, -1.2));
+        let w = limit_turn(&cfg, &pose(), 0.25, start, 1.5, walker());
+        assert!(w < 1.5, "{w}");
+        // The same person walking away from the robot does not limit the turn.
+        let leaving = one((0.0, 1.3), (0.0, 1.2));
+        assert_eq!(limit_turn(&cfg, &pose(), 0.25, start, 1.5, leaving), 1.5);
     }
 
     #[test]
