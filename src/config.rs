@@ -863,13 +863,48 @@ impl PlannerConfig {
         if l.v_min.abs() > 10.0 {
             return out_of_range("planner.limits.v_min");
         }
-        self.guard.validate()
+        self.guard.validate()?;
+        // Under acceleration bounds the planner brakes at most at them, so the guard may not
+        // assume faster braking than they allow (its stop would not be the robot's).
+        let g = &self.guard;
+        if g.enabled && l.accel_v > 0.0 && g.decel > l.accel_v {
+            return out_of_range("planner.guard.decel");
+        }
+        if g.enabled && l.accel_omega > 0.0 && g.accel_omega > l.accel_omega {
+            return out_of_range("planner.guard.accel_omega");
+        }
+        Ok(())
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_guard_may_not_brake_faster_than_the_acceleration_bounds() {
+        let mut c = PlannerConfig::default();
+        // The deployed pairing: equal bounds.
+        c.limits.accel_v = 1.0;
+        c.limits.accel_omega = 2.0;
+        c.validate().unwrap();
+        let mut slow = c;
+        slow.limits.accel_v = 0.5;
+        assert_eq!(slow.validate().unwrap_err().field, "planner.guard.decel");
+        let mut slow_turn = c;
+        slow_turn.limits.accel_omega = 1.0;
+        assert_eq!(
+            slow_turn.validate().unwrap_err().field,
+            "planner.guard.accel_omega"
+        );
+        // Without bounds, or with the guard off, no rule.
+        let mut unbounded = slow;
+        unbounded.limits.accel_v = 0.0;
+        unbounded.validate().unwrap();
+        let mut off = slow;
+        off.guard.enabled = false;
+        off.validate().unwrap();
+    }
 
     #[test]
     fn defaults_are_valid_and_match_the_paper() {

@@ -36,7 +36,17 @@
 //! direction of travel (a turn on the spot: whom its sweep does not bring closer), or who
 //! reaches the robot only after it has stopped, does not limit it: that contact would be
 //! theirs, and a robot that stops for everyone walking toward it would never move in a
-//! crowd. Allocation-free and bounded: at most [`crate::capacity::MAX_PEOPLE`] people, at
+//! crowd.
+//!
+//! Known gaps of the turn check (measured alternatives in docs/benchmark.md): a command
+//! with any non-zero speed is judged by the speed rule alone, so a turn's sweep while
+//! travelling (even at a few cm/s) is not checked; a turn on the spot models forward
+//! coasting of the present travel (and counts the coasting's approach as the sweep's) but
+//! treats backward travel as standing; and someone whose centre is already inside the
+//! footprint has the smallest gap there is, so turning further into them is not seen as
+//! closing it.
+//!
+//! Allocation-free and bounded: at most [`crate::capacity::MAX_PEOPLE`] people, at
 //! most [`MAX_SAMPLES`] samples per check, 2·(1 + [`BISECTIONS`]) checks (speed, then turn).
 
 use crate::config::{duration, non_negative_upto, positive_upto, ConfigError};
@@ -167,7 +177,7 @@ pub const SAMPLE_S: f32 = 0.05;
 /// check then ends at this many samples, 20 s).
 pub const MAX_SAMPLES: usize = 400;
 
-/// Bisection steps of [`limit_velocity`] (7: to 1/128 of the command's speed).
+/// Bisection steps of [`limit_velocity`] and [`limit_turn`] (7: to 1/128 of the command).
 pub const BISECTIONS: usize = 7;
 
 /// Up to this many people enter one check (the track table's capacity).
@@ -194,6 +204,10 @@ pub fn turn_rate(cfg: &GuardConfig, w0: f32, w_cmd: f32, t: f32) -> f32 {
         return w_cmd;
     }
     let step = cfg.accel_omega * t;
+    if !(step >= 0.0 && step.is_finite()) {
+        // An infinite rate (not a validated configuration): the command, once under way.
+        return if t > 0.0 { w_cmd } else { w0 };
+    }
     w0 + (w_cmd - w0).clamp(-step, step)
 }
 
@@ -238,7 +252,8 @@ const GAP_EPS: f32 = 1e-4;
 /// away from, and anyone after the robot has stopped, do not count: that contact would be
 /// theirs. With `v` = 0 the motion is the turn and the stop of the present travel. A
 /// present velocity against the direction of travel counts as standing (the
-/// base reverses through zero); a non-finite one as the command itself. `people` are
+/// base reverses through zero); a non-finite one as the command itself. A non-finite `v`,
+/// or a gap the arithmetic loses, does not fit. `people` are
 /// (position, velocity) as they are when the command acts ([`limit_velocity`] moves them
 /// on by `sensing_ms` first).
 pub fn stop_fits(
@@ -250,7 +265,10 @@ pub fn stop_fits(
     omega: f32,
     people: &[(Vec2, Vec2)],
 ) -> bool {
-    let speed = if v.is_finite() { v.abs() } else { 0.0 };
+    if !v.is_finite() {
+        return false;
+    }
+    let speed = v.abs();
     let omega = if omega.is_finite() { omega } else { 0.0 };
     if !(speed > 0.0) && omega == 0.0 {
         return true;
@@ -308,7 +326,11 @@ pub fn stop_fits(
             for stopping in [false, true] {
                 let q = person_at(p, vel, t, stopping, cfg);
                 let gap = footprint_gap(to_body(q - centre, cos, sin), cfg);
-                if !(gap < cfg.margin) {
+                if !gap.is_finite() {
+                    // A position the arithmetic lost (overflow): not known to fit.
+                    return false;
+                }
+                if gap >= cfg.margin {
                     continue;
                 }
                 // Someone ahead of the footprint centre in the direction of travel counts;
@@ -366,7 +388,7 @@ pub fn limit_velocity(
     }
     let (mut lo, mut hi) = (0.0f32, v.abs());
     for _ in 0..BISECTIONS {
-        let mid = 0.5 * (lo + hi);
+        let mid = lo + 0.5 * (hi - lo);
         if stop_fits(cfg, pose, body_offset, start, v.signum() * mid, omega, near) {
             lo = mid;
         } else {
@@ -434,7 +456,7 @@ fn turn_max(start: Command, omega: f32) -> f32 {
 /// The turn rate of a robot commanded to stand (`v` = 0) limited so that the sweep of its
 /// footprint while it turns and stops fits ([`stop_fits`] with `v` = 0): `omega`
 /// unchanged when it fits, else the largest rate of the same sign that does (bisection,
-/// [`BISECTIONS`] steps). People as for [`limit_velocity`].
+/// [`BISECTIONS`] steps); a non-finite `omega` gives 0. People as for [`limit_velocity`].
 pub fn limit_turn(
     cfg: &GuardConfig,
     pose: &Pose2,
@@ -443,7 +465,10 @@ pub fn limit_turn(
     omega: f32,
     people: impl Iterator<Item = (Vec2, Vec2)>,
 ) -> f32 {
-    if !(omega.abs() > 0.0) || !omega.is_finite() {
+    if !omega.is_finite() {
+        return 0.0;
+    }
+    if !(omega.abs() > 0.0) {
         return omega;
     }
     let s_max = if start.v.is_finite() {
@@ -465,7 +490,7 @@ pub fn limit_turn(
     }
     let (mut lo, mut hi) = (0.0f32, omega.abs());
     for _ in 0..BISECTIONS {
-        let mid = 0.5 * (lo + hi);
+        let mid = lo + 0.5 * (hi - lo);
         if stop_fits(
             cfg,
             pose,
@@ -696,11 +721,20 @@ mod tests {
         let near = [(Vec2::new(spot.0, spot.1), Vec2::zeros())];
         assert!(!stop_fits(&cfg, &pose(), 0.25, STILL, 0.0, 1.57, &near));
         assert!(stop_fits(&cfg, &pose(), 0.25, STILL, 0.0, -1.57, &near));
-        // The turn rate is limited, to a slower turn that fits rather than to zero when
-        // one does; turning away passes unchanged.
+        // Already inside the margin, every turn toward them is refused: limited to 0.
         let w = limit_turn(&cfg, &pose(), 0.25, STILL, 1.57, person());
-        assert!((0.0..1.57).contains(&w), "{w}");
-        assert!(stop_fits(&cfg, &pose(), 0.25, STILL, 0.0, w, &near));
+        assert_eq!(w, 0.0);
+        // A little farther out (0.68 m ahead-left, 0.13 m clear), with the base already
+        // turning at 0.5 rad/s: a slower turn fits, and the limit keeps it rather than
+        // dropping to zero.
+        let farther = (0.65, 0.72);
+        let start = Command::new(0.0, 0.5);
+        let w = limit_turn(&cfg, &pose(), 0.25, start, 1.57, one(farther, (0.0, 0.0)));
+        assert!(w > 0.1 && w < 1.57, "{w}");
+        let far_near = [(Vec2::new(farther.0, farther.1), Vec2::zeros())];
+        assert!(stop_fits(&cfg, &pose(), 0.25, start, 0.0, w, &far_near));
+        assert!(!stop_fits(&cfg, &pose(), 0.25, start, 0.0, 1.57, &far_near));
+        // Turning away passes unchanged.
         assert_eq!(
             limit_turn(&cfg, &pose(), 0.25, STILL, -1.57, person()),
             -1.57
@@ -730,6 +764,86 @@ mod tests {
         // The same person walking away from the robot does not limit the turn.
         let leaving = one((0.0, 1.3), (0.0, 1.2));
         assert_eq!(limit_turn(&cfg, &pose(), 0.25, start, 1.5, leaving), 1.5);
+    }
+
+    #[test]
+    fn non_finite_inputs_do_not_pass_as_fitting() {
+        let cfg = bench_robot();
+        let near = [(Vec2::new(3.0, 0.0), Vec2::zeros())];
+        assert!(!stop_fits(
+            &cfg,
+            &pose(),
+            0.25,
+            STILL,
+            f32::INFINITY,
+            0.0,
+            &near
+        ));
+        assert!(!stop_fits(&cfg, &pose(), 0.25, STILL, f32::NAN, 0.0, &near));
+        assert_eq!(
+            limit_turn(
+                &cfg,
+                &pose(),
+                0.25,
+                STILL,
+                f32::NAN,
+                one((3.0, 0.0), (0.0, 0.0))
+            ),
+            0.0
+        );
+        assert_eq!(
+            limit_turn(
+                &cfg,
+                &pose(),
+                0.25,
+                STILL,
+                f32::INFINITY,
+                one((3.0, 0.0), (0.0, 0.0))
+            ),
+            0.0
+        );
+        // A huge finite turn with the turn taken at once: the heading overflows, and the
+        // stop is not taken to fit.
+        let at_once = GuardConfig {
+            accel_omega: 0.0,
+            ..cfg
+        };
+        let close = [(Vec2::new(0.9, 0.5), Vec2::zeros())];
+        assert!(!stop_fits(
+            &at_once,
+            &pose(),
+            0.25,
+            STILL,
+            0.0,
+            3e38,
+            &close
+        ));
+        // An infinite turn acceleration (an unvalidated configuration) does not panic.
+        let wild = GuardConfig {
+            accel_omega: f32::INFINITY,
+            ..cfg
+        };
+        let _ = limit_turn(
+            &wild,
+            &pose(),
+            0.25,
+            STILL,
+            1.0,
+            one((0.9, 0.5), (0.0, 0.0)),
+        );
+        assert_eq!(turn_rate(&wild, 0.3, 1.0, 0.0), 0.3);
+        assert_eq!(turn_rate(&wild, 0.3, 1.0, 0.1), 1.0);
+        // The bisection's midpoint does not overflow for the largest finite speed.
+        let (v, _) = limit_velocity(
+            &cfg,
+            &pose(),
+            0.25,
+            STILL,
+            f32::MAX,
+            0.0,
+            one((3.0, 0.0), (0.0, 0.0)),
+        );
+        assert!(v.is_finite(), "{v}");
     }
 
     #[test]

@@ -272,11 +272,11 @@ pub const PARAMS: &[Param] = &[
     // [planner.guard] (not in the paper: speed-and-separation guard, src/guard.rs)
     p("planner.guard.enabled", "", "—", BOOL,
         "limit the command's speed so that the robot can stop before reaching anyone it moves toward"),
-    p("planner.guard.decel", "m/s²", "—", Between(Excl(0.0), Incl(100.0)),
+    p("planner.guard.decel", "m/s²", "—", Rule("(0, 100], ≤ planner.limits.accel_v when that is > 0"),
         "deceleration the base brakes at (Scout Mini: watchdog.accel_v)"),
     p("planner.guard.accel", "m/s²", "—", incl(0.0, 100.0),
         "fastest the base gains speed toward the command; the stop is modelled from its present velocity (0 = reaches the command at once)"),
-    p("planner.guard.accel_omega", "rad/s²", "—", incl(0.0, 100.0),
+    p("planner.guard.accel_omega", "rad/s²", "—", Rule("[0, 100], ≤ planner.limits.accel_omega when that is > 0"),
         "fastest the base's turn rate changes toward the command (0 = at once)"),
     p("planner.guard.reaction_ms", "ms", "—", incl(0.0, 10_000.0),
         "observation to braking: one control period"),

@@ -215,12 +215,16 @@ impl Planner {
     }
 
     /// The speed-and-separation guard on `cmd` (when enabled): its linear velocity limited
-    /// so that the robot can stop before reaching anyone tracked ([`crate::guard`]), the
-    /// stop modelled from `start`, the base's present velocity (measured, see
-    /// [`Planner::set_measured_velocity`], or else the last output). With an
-    /// acceleration bound (`limits.accel_v`), it brakes from `start` (the velocity this
-    /// cycle's rollouts started from) at most at that bound, and the next cycle's rollouts
-    /// start from the guarded command, so consecutive outputs keep the bound.
+    /// so that the robot can stop before reaching anyone tracked, and, when that leaves it
+    /// standing, its turn rate so that the turn's sweep fits ([`crate::guard`]); the stop
+    /// modelled from `start`, the base's present velocity (measured, see
+    /// [`Planner::set_measured_velocity`], or else the last output). With acceleration
+    /// bounds (`limits.accel_v`, `limits.accel_omega`), it brakes the speed and the turn
+    /// from `start` (the velocity this cycle's rollouts started from) at most at those
+    /// bounds, and the next cycle's rollouts start from the guarded command, so consecutive
+    /// outputs keep the bounds; validation requires the guard's braking to be no faster
+    /// (`guard.decel` ≤ `limits.accel_v`, `guard.accel_omega` ≤ `limits.accel_omega`), so
+    /// that the bounded brake is the guard's own.
     fn guard(&mut self, robot: &crate::types::Pose2, start: Command, cmd: Command) -> Command {
         self.diag.unguarded_v = cmd.v;
         let g = &self.cfg.guard;

@@ -167,3 +167,44 @@ fn a_turn_on_the_spot_into_someone_is_limited() {
         "and limits the turn: {on:?} vs {off:?}"
     );
 }
+
+/// The same scene under the deployed acceleration bounds (1 m/s², 2 rad/s²): the guard's
+/// cut of the turn is braked at most at the bound, so consecutive outputs never change the
+/// turn rate by more than 0.2 rad/s, and the turn still comes down.
+#[test]
+fn a_limited_turn_keeps_the_acceleration_bound() {
+    let mut c = PlannerConfig::default();
+    c.mppi.w_enc = 0.0;
+    c.mppi.w_collision = 0.0;
+    c.limits.v_min = 0.0;
+    c.limits.accel_v = 1.0;
+    c.limits.accel_omega = 2.0;
+    let mut p = Box::new(Planner::new(c).unwrap());
+    let (mut prev, mut max_dw, mut peak, mut last) = (Command::ZERO, 0.0f32, 0.0f32, 0.0f32);
+    for k in 0..30 {
+        let walked = 0.1 * k as f32;
+        // The person comes in from the left after 1 s: the base is turning by then.
+        let py = if k < 10 { 3.0 } else { 0.66 };
+        let people = [
+            PersonObs::new(1, 0.5, 2.0 + walked),
+            PersonObs::new(2, 0.25, py),
+        ];
+        let out = p
+            .update(&Observation {
+                time: Instant::from_millis(k * 100),
+                robot: Pose2::new(0.0, 0.0, 0.0),
+                target_id: Some(1),
+                people: &people,
+                map: None,
+            })
+            .command;
+        max_dw = max_dw.max((out.omega - prev.omega).abs());
+        peak = peak.max(out.omega);
+        last = out.omega;
+        prev = out;
+    }
+    println!("peak turn {peak:.2} rad/s, last {last:.2}, max change {max_dw:.3} rad/s per cycle");
+    assert!(max_dw <= 0.2 + 1e-4, "{max_dw}");
+    assert!(peak > 0.5, "MPPI turned toward the target first: {peak}");
+    assert!(last < 0.05, "and the guard brought the turn down: {last}");
+}

@@ -172,7 +172,8 @@ fn no_allocation_with_a_map() {
 /// The guard's turn check (`guard::limit_turn`) in the loop: the scene of
 /// `tests/guard.rs` (MPPI blind to pedestrians turns toward a target on its left, someone
 /// stands off the front-left corner), so the guard stops the travel and limits the turn in
-/// the counted cycles; and the function itself at full capacity.
+/// the counted cycles; and the function itself at full capacity (a ring of 32 people
+/// 0.75 m around the pose origin, all within reach, limiting the turn).
 #[test]
 fn no_allocation_in_the_guards_turn_check() {
     use adap_rpf::guard::limit_turn;
@@ -185,7 +186,7 @@ fn no_allocation_in_the_guards_turn_check() {
     let ring: Vec<(Vec2, Vec2)> = (0..MAX_PEOPLE)
         .map(|i| {
             let a = i as f32 * std::f32::consts::TAU / MAX_PEOPLE as f32;
-            (Vec2::new(0.9 * a.cos(), 0.9 * a.sin()), Vec2::zeros())
+            (Vec2::new(0.75 * a.cos(), 0.75 * a.sin()), Vec2::zeros())
         })
         .collect();
     let g = c.guard;
@@ -224,4 +225,5 @@ fn no_allocation_in_the_guards_turn_check() {
         limited > 0 && turn.1.omega.abs() < 0.75,
         "the turn check acted: {turn:?}"
     );
+    assert!(turn.0 < 1.5, "the ring of 32 limits the turn: {}", turn.0);
 }
