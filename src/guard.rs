@@ -369,47 +369,50 @@ pub fn limit_velocity(
     if !(v.abs() > 0.0) || !v.is_finite() {
         return (v, f32::INFINITY);
     }
-    let s_max = if start.v.is_finite() {
-        v.abs().max(start.v.abs())
-    } else {
-        v.abs()
-    };
-    let near = near_people(
-        cfg,
-        pose,
-        body_offset,
-        s_max,
-        turn_max(start, omega),
-        people,
-    );
+    let near = near_people(cfg, pose, body_offset, start, v, omega, people);
     let near = near.as_slice();
     if stop_fits(cfg, pose, body_offset, start, v, omega, near) {
         return (v, f32::INFINITY);
     }
-    let (mut lo, mut hi) = (0.0f32, v.abs());
+    let lo = largest_fitting(v.abs(), |x| {
+        stop_fits(cfg, pose, body_offset, start, v.signum() * x, omega, near)
+    });
+    (v.signum() * lo, lo)
+}
+
+/// The largest magnitude in [0, `max`] for which `fits` holds, to `max`/2^[`BISECTIONS`]
+/// by bisection (`fits(0)` taken as true, `fits(max)` as false); the midpoint is
+/// `lo + (hi − lo)/2`, which cannot overflow.
+fn largest_fitting(max: f32, fits: impl Fn(f32) -> bool) -> f32 {
+    let (mut lo, mut hi) = (0.0f32, max);
     for _ in 0..BISECTIONS {
         let mid = lo + 0.5 * (hi - lo);
-        if stop_fits(cfg, pose, body_offset, start, v.signum() * mid, omega, near) {
+        if fits(mid) {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    (v.signum() * lo, lo)
+    lo
 }
 
-/// The people (moved on by `sensing_ms`) who could be reached within a stop from speed
-/// `s_max` and turn rate `w_max`: robot travel plus the footprint's reach plus their walk
-/// while the robot moves. Non-finite positions
-/// are dropped, non-finite velocities read as standing; at most [`CAP`].
+/// The people (moved on by `sensing_ms`) who could be reached within the stop after
+/// command (`v`, `omega`) from the present velocity `start`: robot travel plus the
+/// footprint's reach plus their walk while the robot moves, at the faster of the command
+/// and the present speed and turn rate. Non-finite positions are dropped, non-finite
+/// velocities read as standing; at most [`CAP`].
 fn near_people(
     cfg: &GuardConfig,
     pose: &Pose2,
     body_offset: f32,
-    s_max: f32,
-    w_max: f32,
+    start: Command,
+    v: f32,
+    omega: f32,
     people: impl Iterator<Item = (Vec2, Vec2)>,
 ) -> heapless::Vec<(Vec2, Vec2), CAP> {
+    let size = |x: f32| if x.is_finite() { x.abs() } else { 0.0 };
+    let s_max = size(v).max(size(start.v));
+    let w_max = size(omega).max(size(start.omega));
     // The motion lasts until both the travel and the turn have stopped.
     let t_turn = if cfg.accel_omega > 0.0 {
         w_max / cfg.accel_omega
@@ -446,13 +449,6 @@ fn near_people(
     near
 }
 
-/// The larger of the present and the commanded turn rate's size (a non-finite one counts
-/// as 0), rad/s.
-fn turn_max(start: Command, omega: f32) -> f32 {
-    let f = |w: f32| if w.is_finite() { w.abs() } else { 0.0 };
-    f(start.omega).max(f(omega))
-}
-
 /// The turn rate of a robot commanded to stand (`v` = 0) limited so that the sweep of its
 /// footprint while it turns and stops fits ([`stop_fits`] with `v` = 0): `omega`
 /// unchanged when it fits, else the largest rate of the same sign that does (bisection,
@@ -471,40 +467,14 @@ pub fn limit_turn(
     if !(omega.abs() > 0.0) {
         return omega;
     }
-    let s_max = if start.v.is_finite() {
-        start.v.abs()
-    } else {
-        0.0
-    };
-    let near = near_people(
-        cfg,
-        pose,
-        body_offset,
-        s_max,
-        turn_max(start, omega),
-        people,
-    );
+    let near = near_people(cfg, pose, body_offset, start, 0.0, omega, people);
     let near = near.as_slice();
     if stop_fits(cfg, pose, body_offset, start, 0.0, omega, near) {
         return omega;
     }
-    let (mut lo, mut hi) = (0.0f32, omega.abs());
-    for _ in 0..BISECTIONS {
-        let mid = lo + 0.5 * (hi - lo);
-        if stop_fits(
-            cfg,
-            pose,
-            body_offset,
-            start,
-            0.0,
-            omega.signum() * mid,
-            near,
-        ) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
+    let lo = largest_fitting(omega.abs(), |x| {
+        stop_fits(cfg, pose, body_offset, start, 0.0, omega.signum() * x, near)
+    });
     omega.signum() * lo
 }
 

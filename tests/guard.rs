@@ -1,6 +1,8 @@
 //! The speed-and-separation guard (`src/guard.rs`) in the planner's loop: it acts on the
 //! command MPPI produced, and only when the stop would not fit.
 
+mod common;
+
 use adap_rpf::guard::stop_fits;
 use adap_rpf::{Command, Instant, Observation, PersonObs, Planner, PlannerConfig, Pose2, Vec2};
 
@@ -128,29 +130,12 @@ fn backing_away_from_the_target_into_someone_behind_is_refused() {
 #[test]
 fn a_turn_on_the_spot_into_someone_is_limited() {
     fn last(guard: bool) -> Command {
-        let mut c = PlannerConfig::default();
+        let mut c = common::turn_scene_config();
         c.guard.enabled = guard;
-        c.mppi.w_enc = 0.0;
-        c.mppi.w_collision = 0.0;
-        // Forward only, so that the person ahead of the centre limits the speed.
-        c.limits.v_min = 0.0;
         let mut p = Box::new(Planner::new(c).unwrap());
         let mut out = Command::ZERO;
         for k in 0..6 {
-            let walked = 0.1 * k as f32;
-            let people = [
-                PersonObs::new(1, 0.5, 2.0 + walked),
-                PersonObs::new(2, 0.25, 0.66),
-            ];
-            out = p
-                .update(&Observation {
-                    time: Instant::from_millis(k * 100),
-                    robot: Pose2::new(0.0, 0.0, 0.0),
-                    target_id: Some(1),
-                    people: &people,
-                    map: None,
-                })
-                .command;
+            out = common::turn_scene_step(&mut p, k, 0.66);
         }
         out
     }
@@ -173,31 +158,15 @@ fn a_turn_on_the_spot_into_someone_is_limited() {
 /// turn rate by more than 0.2 rad/s, and the turn still comes down.
 #[test]
 fn a_limited_turn_keeps_the_acceleration_bound() {
-    let mut c = PlannerConfig::default();
-    c.mppi.w_enc = 0.0;
-    c.mppi.w_collision = 0.0;
-    c.limits.v_min = 0.0;
+    let mut c = common::turn_scene_config();
     c.limits.accel_v = 1.0;
     c.limits.accel_omega = 2.0;
     let mut p = Box::new(Planner::new(c).unwrap());
     let (mut prev, mut max_dw, mut peak, mut last) = (Command::ZERO, 0.0f32, 0.0f32, 0.0f32);
     for k in 0..30 {
-        let walked = 0.1 * k as f32;
         // The person comes in from the left after 1 s: the base is turning by then.
-        let py = if k < 10 { 3.0 } else { 0.66 };
-        let people = [
-            PersonObs::new(1, 0.5, 2.0 + walked),
-            PersonObs::new(2, 0.25, py),
-        ];
-        let out = p
-            .update(&Observation {
-                time: Instant::from_millis(k * 100),
-                robot: Pose2::new(0.0, 0.0, 0.0),
-                target_id: Some(1),
-                people: &people,
-                map: None,
-            })
-            .command;
+        let side_y = if k < 10 { 3.0 } else { 0.66 };
+        let out = common::turn_scene_step(&mut p, k, side_y);
         max_dw = max_dw.max((out.omega - prev.omega).abs());
         peak = peak.max(out.omega);
         last = out.omega;

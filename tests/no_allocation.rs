@@ -177,11 +177,8 @@ fn no_allocation_with_a_map() {
 #[test]
 fn no_allocation_in_the_guards_turn_check() {
     use adap_rpf::guard::limit_turn;
-    use adap_rpf::{Command, Instant, Observation, PersonObs, Pose2, Vec2};
-    let mut c = PlannerConfig::default();
-    c.mppi.w_enc = 0.0;
-    c.mppi.w_collision = 0.0;
-    c.limits.v_min = 0.0;
+    use adap_rpf::{Command, Pose2, Vec2};
+    let c = common::turn_scene_config();
     let mut p = Box::new(Planner::new(c).unwrap());
     let ring: Vec<(Vec2, Vec2)> = (0..MAX_PEOPLE)
         .map(|i| {
@@ -194,20 +191,7 @@ fn no_allocation_in_the_guards_turn_check() {
         let mut limited = 0;
         let mut out = Command::ZERO;
         for k in 0..6 {
-            let walked = 0.1 * k as f32;
-            let people = [
-                PersonObs::new(1, 0.5, 2.0 + walked),
-                PersonObs::new(2, 0.25, 0.66),
-            ];
-            out = p
-                .update(&Observation {
-                    time: Instant::from_millis(k * 100),
-                    robot: Pose2::new(0.0, 0.0, 0.0),
-                    target_id: Some(1),
-                    people: &people,
-                    map: None,
-                })
-                .command;
+            out = common::turn_scene_step(&mut p, k, 0.66);
             if out.v == 0.0 {
                 limited += 1;
             }

@@ -137,3 +137,34 @@ pub fn pillar_map(robot: Pose2) -> adap_rpf::LocalMap {
     }
     map
 }
+
+/// The configuration of the guard's turn scene ([`turn_scene_step`]): MPPI blind to
+/// pedestrians (no encroachment or collision cost) and forward only, so that the guard
+/// alone keeps the robot from the person beside it.
+pub fn turn_scene_config() -> adap_rpf::PlannerConfig {
+    let mut c = adap_rpf::PlannerConfig::default();
+    c.mppi.w_enc = 0.0;
+    c.mppi.w_collision = 0.0;
+    c.limits.v_min = 0.0;
+    c
+}
+
+/// Cycle `k` of the guard's turn scene: the robot standing at the origin facing +x, the
+/// target (id 1) walking away on its left from (0.5, 2.0) at 1 m/s, and someone (id 2)
+/// standing at (0.25, `side_y`): at 0.66 m just off the left side of the front, inside the
+/// guard's margin. Returns the planner's command.
+pub fn turn_scene_step(p: &mut adap_rpf::Planner, k: i64, side_y: f32) -> Command {
+    let walked = 0.1 * k as f32;
+    let people = [
+        PersonObs::new(1, 0.5, 2.0 + walked),
+        PersonObs::new(2, 0.25, side_y),
+    ];
+    p.update(&Observation {
+        time: Instant::from_millis(k * 100),
+        robot: Pose2::new(0.0, 0.0, 0.0),
+        target_id: Some(1),
+        people: &people,
+        map: None,
+    })
+    .command
+}
