@@ -369,84 +369,13 @@ pub fn limit_velocity(
     if !(v.abs() > 0.0) || !v.is_finite() {
         return (v, f32::INFINITY);
     }
-    let near = near_people(cfg, pose, body_offset, start, v, omega, people);
-    let near = near.as_slice();
-    if stop_fits(cfg, pose, body_offset, start, v, omega, near) {
-        return (v, f32::INFINITY);
-    }
-    let lo = largest_fitting(v.abs(), |x| {
-        stop_fits(cfg, pose, body_offset, start, v.signum() * x, omega, near)
-    });
-    (v.signum() * lo, lo)
-}
-
-/// The largest magnitude in [0, `max`] for which `fits` holds, to `max`/2^[`BISECTIONS`]
-/// by bisection (`fits(0)` taken as true, `fits(max)` as false); the midpoint is
-/// `lo + (hi − lo)/2`, which cannot overflow.
-fn largest_fitting(max: f32, fits: impl Fn(f32) -> bool) -> f32 {
-    let (mut lo, mut hi) = (0.0f32, max);
-    for _ in 0..BISECTIONS {
-        let mid = lo + 0.5 * (hi - lo);
-        if fits(mid) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    lo
-}
-
-/// The people (moved on by `sensing_ms`) who could be reached within the stop after
-/// command (`v`, `omega`) from the present velocity `start`: robot travel plus the
-/// footprint's reach plus their walk while the robot moves, at the faster of the command
-/// and the present speed and turn rate. Non-finite positions are dropped, non-finite
-/// velocities read as standing; at most [`CAP`].
-fn near_people(
-    cfg: &GuardConfig,
-    pose: &Pose2,
-    body_offset: f32,
-    start: Command,
-    v: f32,
-    omega: f32,
-    people: impl Iterator<Item = (Vec2, Vec2)>,
-) -> heapless::Vec<(Vec2, Vec2), CAP> {
-    let size = |x: f32| if x.is_finite() { x.abs() } else { 0.0 };
-    let s_max = size(v).max(size(start.v));
-    let w_max = size(omega).max(size(start.omega));
-    // The motion lasts until both the travel and the turn have stopped.
-    let t_turn = if cfg.accel_omega > 0.0 {
-        w_max / cfg.accel_omega
-    } else {
-        0.0
+    let at = Scene {
+        cfg,
+        pose,
+        body_offset,
+        start,
     };
-    let t_stop = cfg.reaction_s() + (s_max / cfg.decel).max(t_turn);
-    let reach = stop_distance(s_max, cfg.decel, cfg.reaction_s())
-        + libm::sqrtf(cfg.half_length * cfg.half_length + cfg.half_width * cfg.half_width)
-        + body_offset.abs()
-        + cfg.person_radius
-        + cfg.margin;
-    let mut near = heapless::Vec::<(Vec2, Vec2), CAP>::new();
-    let origin = Vec2::new(pose.x, pose.y);
-    for (p, vel) in people {
-        if near.is_full() {
-            break;
-        }
-        if !(p.x.is_finite() && p.y.is_finite()) {
-            continue;
-        }
-        let vel = if vel.x.is_finite() && vel.y.is_finite() {
-            vel
-        } else {
-            Vec2::zeros()
-        };
-        // Where the person is by the time the command acts (the observation's age).
-        let p = p + vel * cfg.sensing_ms.as_secs_f32();
-        if (p - origin).norm() > reach + vel.norm() * t_stop {
-            continue;
-        }
-        let _ = near.push((p, vel));
-    }
-    near
+    at.speed_limit(v, omega, &at.near(v, omega, people))
 }
 
 /// The turn rate of a robot commanded to stand (`v` = 0) limited so that the sweep of its
@@ -467,15 +396,126 @@ pub fn limit_turn(
     if !(omega.abs() > 0.0) {
         return omega;
     }
-    let near = near_people(cfg, pose, body_offset, start, 0.0, omega, people);
-    let near = near.as_slice();
-    if stop_fits(cfg, pose, body_offset, start, 0.0, omega, near) {
-        return omega;
+    let at = Scene {
+        cfg,
+        pose,
+        body_offset,
+        start,
+    };
+    at.turn_limit(omega, &at.near(0.0, omega, people))
+}
+
+/// What every check of one cycle shares: the guard's parameters, the robot's pose and
+/// footprint offset, and the base's present velocity.
+struct Scene<'a> {
+    cfg: &'a GuardConfig,
+    pose: &'a Pose2,
+    body_offset: f32,
+    start: Command,
+}
+
+impl Scene<'_> {
+    /// [`stop_fits`] for command (`v`, `omega`).
+    fn fits(&self, v: f32, omega: f32, near: &[(Vec2, Vec2)]) -> bool {
+        stop_fits(
+            self.cfg,
+            self.pose,
+            self.body_offset,
+            self.start,
+            v,
+            omega,
+            near,
+        )
     }
-    let lo = largest_fitting(omega.abs(), |x| {
-        stop_fits(cfg, pose, body_offset, start, 0.0, omega.signum() * x, near)
-    });
-    omega.signum() * lo
+
+    /// The people (moved on by `sensing_ms`) who could be reached within the stop after
+    /// command (`v`, `omega`): robot travel plus the footprint's reach plus their walk
+    /// while the robot moves, at the faster of the command and the present speed and turn
+    /// rate. Non-finite positions are dropped, non-finite velocities read as standing; at
+    /// most [`CAP`].
+    fn near(
+        &self,
+        v: f32,
+        omega: f32,
+        people: impl Iterator<Item = (Vec2, Vec2)>,
+    ) -> heapless::Vec<(Vec2, Vec2), CAP> {
+        let cfg = self.cfg;
+        let size = |x: f32| if x.is_finite() { x.abs() } else { 0.0 };
+        let s_max = size(v).max(size(self.start.v));
+        let w_max = size(omega).max(size(self.start.omega));
+        // The motion lasts until both the travel and the turn have stopped.
+        let t_turn = if cfg.accel_omega > 0.0 {
+            w_max / cfg.accel_omega
+        } else {
+            0.0
+        };
+        let t_stop = cfg.reaction_s() + (s_max / cfg.decel).max(t_turn);
+        let reach = stop_distance(s_max, cfg.decel, cfg.reaction_s())
+            + libm::sqrtf(cfg.half_length * cfg.half_length + cfg.half_width * cfg.half_width)
+            + self.body_offset.abs()
+            + cfg.person_radius
+            + cfg.margin;
+        let mut near = heapless::Vec::<(Vec2, Vec2), CAP>::new();
+        let origin = Vec2::new(self.pose.x, self.pose.y);
+        for (p, vel) in people {
+            if near.is_full() {
+                break;
+            }
+            if !(p.x.is_finite() && p.y.is_finite()) {
+                continue;
+            }
+            let vel = if vel.x.is_finite() && vel.y.is_finite() {
+                vel
+            } else {
+                Vec2::zeros()
+            };
+            // Where the person is by the time the command acts (the observation's age).
+            let p = p + vel * cfg.sensing_ms.as_secs_f32();
+            if (p - origin).norm() > reach + vel.norm() * t_stop {
+                continue;
+            }
+            let _ = near.push((p, vel));
+        }
+        near
+    }
+
+    /// [`limit_velocity`] for a finite, non-zero `v` against people from [`Self::near`].
+    fn speed_limit(&self, v: f32, omega: f32, near: &[(Vec2, Vec2)]) -> (f32, f32) {
+        match limited(v, |x| self.fits(x, omega, near)) {
+            Some(lo) => (v.signum() * lo, lo),
+            None => (v, f32::INFINITY),
+        }
+    }
+
+    /// [`limit_turn`] for a finite, non-zero `omega` against people from [`Self::near`].
+    fn turn_limit(&self, omega: f32, near: &[(Vec2, Vec2)]) -> f32 {
+        limited(omega, |w| self.fits(0.0, w, near)).map_or(omega, |lo| omega.signum() * lo)
+    }
+}
+
+/// `None` when `fits(value)` holds; otherwise the largest magnitude in [0, |`value`|] of
+/// `value`'s sign that fits, by [`largest_fitting`] (`fits` takes the signed value).
+fn limited(value: f32, fits: impl Fn(f32) -> bool) -> Option<f32> {
+    if fits(value) {
+        return None;
+    }
+    Some(largest_fitting(value.abs(), |x| fits(value.signum() * x)))
+}
+
+/// The largest magnitude in [0, `max`] for which `fits` holds, to `max`/2^[`BISECTIONS`]
+/// by bisection (`fits(0)` taken as true, `fits(max)` as false); the midpoint is
+/// `lo + (hi − lo)/2`, which cannot overflow.
+fn largest_fitting(max: f32, fits: impl Fn(f32) -> bool) -> f32 {
+    let (mut lo, mut hi) = (0.0f32, max);
+    for _ in 0..BISECTIONS {
+        let mid = lo + 0.5 * (hi - lo);
+        if fits(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
 }
 
 /// The guard on `cmd` against everyone in `preds` (each one's position now, `path[0]`, and
@@ -495,13 +535,33 @@ pub fn limit_command(
     if !cfg.enabled {
         return (cmd, f32::INFINITY);
     }
-    let people = || preds.iter().map(|q| (q.path[0], q.velocity));
-    let (v, limit) = limit_velocity(cfg, pose, body_offset, start, cmd.v, cmd.omega, people());
-    // Standing, the turn itself may sweep the footprint into someone.
-    let omega = if v == 0.0 {
-        limit_turn(cfg, pose, body_offset, start, cmd.omega, people())
+    if cmd.v == 0.0 && cmd.omega == 0.0 {
+        return (cmd, f32::INFINITY);
+    }
+    let at = Scene {
+        cfg,
+        pose,
+        body_offset,
+        start,
+    };
+    // One filter for both checks: the reach of (v, ω) covers that of the turn alone.
+    let near = at.near(
+        cmd.v,
+        cmd.omega,
+        preds.iter().map(|q| (q.path[0], q.velocity)),
+    );
+    let (v, limit) = if cmd.v.abs() > 0.0 && cmd.v.is_finite() {
+        at.speed_limit(cmd.v, cmd.omega, &near)
     } else {
+        (cmd.v, f32::INFINITY)
+    };
+    // Standing, the turn itself may sweep the footprint into someone (as `limit_turn`).
+    let omega = if v != 0.0 || cmd.omega == 0.0 {
         cmd.omega
+    } else if !cmd.omega.is_finite() {
+        0.0
+    } else {
+        at.turn_limit(cmd.omega, &near)
     };
     (Command::new(v, omega), limit)
 }
@@ -740,38 +800,18 @@ mod tests {
     fn non_finite_inputs_do_not_pass_as_fitting() {
         let cfg = bench_robot();
         let near = [(Vec2::new(3.0, 0.0), Vec2::zeros())];
-        assert!(!stop_fits(
-            &cfg,
-            &pose(),
-            0.25,
-            STILL,
-            f32::INFINITY,
-            0.0,
-            &near
-        ));
-        assert!(!stop_fits(&cfg, &pose(), 0.25, STILL, f32::NAN, 0.0, &near));
-        assert_eq!(
-            limit_turn(
-                &cfg,
-                &pose(),
-                0.25,
-                STILL,
-                f32::NAN,
-                one((3.0, 0.0), (0.0, 0.0))
-            ),
-            0.0
-        );
-        assert_eq!(
-            limit_turn(
-                &cfg,
-                &pose(),
-                0.25,
-                STILL,
-                f32::INFINITY,
-                one((3.0, 0.0), (0.0, 0.0))
-            ),
-            0.0
-        );
+        let far = || one((3.0, 0.0), (0.0, 0.0));
+        for bad in [f32::INFINITY, f32::NAN] {
+            assert!(
+                !stop_fits(&cfg, &pose(), 0.25, STILL, bad, 0.0, &near),
+                "{bad}"
+            );
+            assert_eq!(
+                limit_turn(&cfg, &pose(), 0.25, STILL, bad, far()),
+                0.0,
+                "{bad}"
+            );
+        }
         // A huge finite turn with the turn taken at once: the heading overflows, and the
         // stop is not taken to fit.
         let at_once = GuardConfig {
