@@ -6,7 +6,8 @@
 //! the compared methods ([`methods`]), what the planner is told ([`observe`]), episodes and
 //! the six metrics ([`episode`]), the sweep and its reports ([`sweep`], [`report`]) and an
 //! SVG episode renderer ([`render`]); and a second benchmark replaying recorded pedestrian
-//! scenes ([`crowd`], [`crowds`], [`crowd_bench`], [`crowd_predict`], [`crowd_cli`]).
+//! scenes ([`crowd`], [`crowds`], [`crowd_bench`], [`crowd_predict`], [`crowd_cli`]), with generated scenes of that kind to tune on
+//! ([`synth_crowd`]).
 #![deny(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
@@ -25,3 +26,4 @@ pub mod report;
 pub mod scenario;
 pub mod sim;
 pub mod sweep;
+pub mod synth_crowd;

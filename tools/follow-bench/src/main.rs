@@ -28,6 +28,9 @@ COMMANDS:
                       recorded pedestrian of a crowd file: --crowd FILE --target ID)
     crowds            Replay recorded pedestrian scenes (every *.txt of --data-dir, ETH/UCY
                       format): one episode per eligible recorded person as the target
+    synth-crowds      Write generated crowd scenes to tune on (ETH/UCY format, people who
+                      avoid each other but not the robot): one file per --people entry
+                      (people present at once), seeded by --seed, into --out
     check-scenarios   Compare the generator with the benchmark's scenario files (start/goal
                       statistics) and measure the beam-vs-raster visibility rule difference
 
@@ -37,6 +40,7 @@ OPTIONS (where they apply):
     --methods K1,K2,..        Methods (sweep, crowds) [default: all]
     --scenarios S1,S2,..      circular,crowd,parallel,perpendicular [default: all]
     --densities 5,10,..       Pedestrian counts [default: 5,10,15,20,25,30]
+    --people N1,N2,..         People present at once (synth-crowds) [default: 15,30,45]
     --instances N             Generated instances per scenario and density [default: 20]
     --seed N                  Generator seed [default: 1]
     --scenario-dir DIR        Use the benchmark's YAML files from DIR instead of the generator
@@ -79,6 +83,7 @@ struct Args {
     methods: Option<Vec<Method>>,
     scenarios: Option<Vec<Kind>>,
     densities: Option<Vec<usize>>,
+    people: Option<Vec<usize>>,
     instances: Option<u32>,
     seed: u64,
     scenario_dir: Option<PathBuf>,
@@ -154,6 +159,13 @@ fn parse_args() -> Result<Option<Args>, String> {
                     return Err("densities above 31 exceed the planner's capacity".into());
                 }
                 a.densities = Some(d);
+            }
+            Long("people") => {
+                let d = list(&val!()?, "people count", |x| x.parse::<usize>().ok())?;
+                if d.iter().any(|&h| h == 0 || h > 200) {
+                    return Err("--people counts must be in 1..=200".into());
+                }
+                a.people = Some(d);
             }
             Long("instances") => {
                 let n = num(val!()?, "--instances")?;
@@ -661,9 +673,26 @@ fn real_main() -> Result<(), String> {
             episode_out(&a, &sc, a.method.unwrap_or(Method::AdapRpf), &out)
         }
         "sweep" => cmd_sweep(&a),
+        "synth-crowds" => cmd_synth(&a),
         "check-scenarios" => cmd_check(&a),
         c => Err(format!("unknown command `{c}` (try --help)")),
     }
+}
+
+fn cmd_synth(a: &Args) -> Result<(), String> {
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/synth-crowds"));
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    for &n in a.people.as_deref().unwrap_or(&[15, 30, 45]) {
+        let p = follow_bench::synth_crowd::SynthParams::new(a.seed, n);
+        let path = out.join(format!("synth-{n}-s{}.txt", a.seed));
+        std::fs::write(&path, follow_bench::synth_crowd::generate(&p))
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        println!("{}", path.display());
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {
