@@ -377,11 +377,11 @@ impl Default for SampleConfig {
 pub struct MppiConfig {
     /// Rollouts per cycle K, ≤ [`MAX_SAMPLES`] (reference 500).
     pub samples: usize,
-    /// Temperature λ (reference 1.0, as the default; λ = γ = 10 was tried and rejected, see
-    /// the README).
+    /// Temperature λ (reference 1.0; default 10: the weighted average of the better
+    /// rollouts rather than nearly the single best one, see the README; γ stays 1).
     pub lambda: f32,
-    /// Weight γ of the MPPI control-cost term γ·Uᵀ Σ⁻¹ ε (Williams et al. use γ = λ, as
-    /// the default does; the reference's λ = γ = 1; Nav2 separates the two).
+    /// Weight γ of the MPPI control-cost term γ·Uᵀ Σ⁻¹ ε (Williams et al. use γ = λ; the
+    /// reference's λ = γ = 1; the default, like Nav2, separates the two: γ 1, λ 10).
     pub gamma: f32,
     /// Standard deviation of the linear-velocity perturbation, m/s (reference √2).
     pub std_v: f32,
@@ -431,7 +431,7 @@ impl Default for MppiConfig {
     fn default() -> Self {
         Self {
             samples: 500,
-            lambda: 1.0,
+            lambda: 10.0,
             gamma: 1.0,
             std_v: core::f32::consts::SQRT_2,
             std_omega: 0.894_427_2,
