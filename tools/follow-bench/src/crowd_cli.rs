@@ -199,7 +199,7 @@ pub fn crowds(
     write(&out.join("prediction.json"), &json(&preds)?)?;
     let names = scenes(&recs);
     let note = format!(
-        "Cells: mean over the scene's episodes. The planner was told: `{}` observation. People are extrapolated {} s before entering and after leaving the annotated area. Tuned on: none of the recordings (planner defaults from Follow-Bench generated seeds 101, 202). Episode rule: the target is recorded ≥ {} s, displaced ≥ {} m, moving ≥ {} m in its first {} s; the robot starts {} m behind it.",
+        "Cells: mean over the scene's episodes. The planner was told: `{}` observation. People are extrapolated {} s before entering and after leaving the annotated area. Tuned on: none of the recordings (planner defaults from Follow-Bench generated seeds 101–808 and generated crowd scenes, `synth-crowds` seeds 11–14). Episode rule: the target is recorded ≥ {} s, displaced ≥ {} m, moving ≥ {} m in its first {} s; the robot starts {} m behind it.",
         observation.key(),
         opt.edge_pad_s,
         crowd::MIN_TARGET_DURATION_S,
