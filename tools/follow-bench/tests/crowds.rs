@@ -478,3 +478,36 @@ fn cvm_error_on_the_literature_protocol_is_in_the_published_range() {
         );
     }
 }
+
+#[test]
+fn a_generated_crowd_scene_runs_through_the_replay() {
+    use follow_bench::synth_crowd::{generate, SynthParams};
+    let p = SynthParams {
+        duration_s: 60.0,
+        ..SynthParams::new(3, 8)
+    };
+    let r = crowd::parse(&generate(&p), "synth").expect("the generated scene loads");
+    let (eps, _) = episodes(&r, 2.0);
+    assert!(eps.len() >= 5, "{} episodes", eps.len());
+    let cfg = PlannerConfig::default();
+    let opt = CrowdOptions::default();
+    let mut succeeded = 0;
+    for ep in eps.iter().take(5) {
+        let a = run_method(&r, ep, Method::AdapRpf, &cfg, &opt)
+            .unwrap()
+            .metrics;
+        let b = run_method(&r, ep, Method::AdapRpf, &cfg, &opt)
+            .unwrap()
+            .metrics;
+        assert_eq!(a.ts, b.ts, "target {}", ep.target);
+        assert_eq!(a.min_clearance_m, b.min_clearance_m, "target {}", ep.target);
+        assert!(
+            !a.at_fault,
+            "target {}: at-fault contact in a sparse scene",
+            ep.target
+        );
+        succeeded += a.ts as u32;
+    }
+    // Eight people on a 16 × 14 m plaza: the planner keeps most targets in view.
+    assert!(succeeded >= 4, "{succeeded} of 5 followed to the end");
+}
