@@ -38,6 +38,12 @@
 //! theirs, and a robot that stops for everyone walking toward it would never move in a
 //! crowd.
 //!
+//! A blind scan stops the robot ([`sensor_covered`]): when someone seen stands closer
+//! than `blind_radius` to the sensor (the pose origin), their body hides everyone beyond
+//! them, so nothing above holds; the command is then zero (braked within the acceleration
+//! bound) until they step away. Found on generated crowd scenes whose people ignore the
+//! robot and walk through it: the robot drove off blind into someone it had never seen.
+//!
 //! Known gaps of the turn check (measured alternatives in docs/benchmark.md): a command
 //! with any non-zero speed is judged by the speed rule alone, so a turn's sweep while
 //! travelling (even at a few cm/s) is not checked; a turn on the spot models forward
@@ -95,6 +101,11 @@ pub struct GuardConfig {
     pub half_length: f32,
     /// Half the footprint's width, m (default 0.29: the Scout Mini is 0.580 m wide).
     pub half_width: f32,
+    /// A person seen this cycle whose position is closer than this to the sensor (the pose
+    /// origin) covers it, m (default 0.3, the person's radius; 0 = never): the scan is then
+    /// blind, nobody beyond that person can be seen, and the guard stops the robot
+    /// ([`sensor_covered`]).
+    pub blind_radius: f32,
 }
 
 impl Default for GuardConfig {
@@ -111,6 +122,7 @@ impl Default for GuardConfig {
             person_radius: 0.3,
             half_length: 0.306,
             half_width: 0.29,
+            blind_radius: 0.3,
         }
     }
 }
@@ -133,6 +145,7 @@ impl GuardConfig {
         non_negative_upto("planner.guard.person_radius", self.person_radius, 10.0)?;
         non_negative_upto("planner.guard.half_length", self.half_length, 10.0)?;
         non_negative_upto("planner.guard.half_width", self.half_width, 10.0)?;
+        non_negative_upto("planner.guard.blind_radius", self.blind_radius, 10.0)?;
         Ok(())
     }
 }
@@ -538,6 +551,9 @@ pub fn limit_command(
     if cmd.v == 0.0 && cmd.omega == 0.0 {
         return (cmd, f32::INFINITY);
     }
+    if sensor_covered(cfg, pose, preds) {
+        return (Command::ZERO, 0.0);
+    }
     let at = Scene {
         cfg,
         pose,
@@ -564,6 +580,23 @@ pub fn limit_command(
         at.turn_limit(cmd.omega, &near)
     };
     (Command::new(v, omega), limit)
+}
+
+/// Whether someone seen this cycle stands closer than `blind_radius` to the sensor at the
+/// pose origin: their body covers it, so the scan shows nothing beyond them and the people
+/// near the robot are unknown. The robot then stops (and stays stopped while it lasts):
+/// moving blind, it may drive into someone it cannot see. People extrapolated while unseen
+/// do not count (their position is a guess).
+pub fn sensor_covered(cfg: &GuardConfig, pose: &Pose2, preds: &Predictions) -> bool {
+    if !(cfg.blind_radius > 0.0) {
+        return false;
+    }
+    let at = Vec2::new(pose.x, pose.y);
+    let r2 = cfg.blind_radius * cfg.blind_radius;
+    preds.iter().any(|q| {
+        let d = q.path[0] - at;
+        q.seen && d.x * d.x + d.y * d.y < r2
+    })
 }
 
 #[cfg(test)]

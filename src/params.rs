@@ -292,6 +292,8 @@ pub const PARAMS: &[Param] = &[
         "half the footprint's length about its centre (mppi.body_offset; Scout Mini 0.612 m)"),
     p("planner.guard.half_width", "m", "—", incl(0.0, 10.0),
         "half the footprint's width (Scout Mini 0.580 m)"),
+    p("planner.guard.blind_radius", "m", "—", incl(0.0, 10.0),
+        "someone seen closer than this to the sensor covers it: stop while it lasts (0 = never)"),
     // [drive] (DriveConfig, src/drive/control.rs)
     p("drive.v_min", "m/s", "—", incl(-3.0, 0.0), "most negative linear velocity sent"),
     p("drive.v_max", "m/s", "—", Between(Excl(0.0), Incl(3.0)), "largest linear velocity sent"),

@@ -87,6 +87,9 @@ pub struct Diagnostics {
     pub guard_limit: f32,
     /// MPPI's linear velocity before the guard, m/s.
     pub unguarded_v: f32,
+    /// Someone seen stood over the sensor this cycle, so the guard stopped the robot
+    /// ([`crate::guard::sensor_covered`]).
+    pub sensor_covered: bool,
 }
 
 impl Diagnostics {
@@ -111,6 +114,7 @@ impl Diagnostics {
             time_reversals: 0,
             guard_limit: f32::INFINITY,
             unguarded_v: 0.0,
+            sensor_covered: false,
         }
     }
 }
@@ -240,6 +244,7 @@ impl Planner {
             &self.preds,
         );
         self.diag.guard_limit = limit;
+        self.diag.sensor_covered = crate::guard::sensor_covered(g, robot, &self.preds);
         // Under an acceleration bound, brake no harder than it allows.
         let dt = self.cfg.dt();
         let v = bounded_brake(guarded.v, cmd.v, start.v, self.cfg.limits.accel_v * dt);
@@ -266,6 +271,7 @@ impl Planner {
         self.diag.steps = 0;
         self.diag.guard_limit = f32::INFINITY;
         self.diag.unguarded_v = 0.0;
+        self.diag.sensor_covered = false;
         if !obs.robot.is_finite() {
             self.mppi.reset();
             return self.finish(Command::ZERO, Status::InvalidInput);

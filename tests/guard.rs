@@ -177,3 +177,104 @@ fn a_limited_turn_keeps_the_acceleration_bound() {
     assert!(peak > 0.5, "MPPI turned toward the target first: {peak}");
     assert!(last < 0.05, "and the guard brought the turn down: {last}");
 }
+
+/// Someone standing over the sensor (the pose origin) blinds the scan: the guard stops the
+/// robot while it lasts, braking within the acceleration bound, even though MPPI wants to
+/// follow the target walking away ahead; the same person 0.35 m away (beyond
+/// `guard.blind_radius`, 0.3 m) does not, nor with the rule off (`blind_radius` 0).
+#[test]
+fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
+    let target = (1, [2.5, 0.0], [1.0, 0.0]);
+    let (moving, _, p) = run(true, false, &[target], 10);
+    assert!(moving.command.v > 0.3, "follows: {:?}", moving.command);
+    assert!(!p.diagnostics().sensor_covered);
+
+    // Ten cycles following, then someone stands over the sensor for ten cycles; with the
+    // Scout Mini's acceleration bound (the deploy file's 1 m/s²), so that braking is gradual.
+    let mut c = p.config().clone();
+    c.limits.accel_v = 1.0;
+    let mut p = Planner::new(c).unwrap();
+    let robot = Pose2::new(0.0, 0.0, 0.0);
+    let mut v = Vec::new();
+    let mut covered = Vec::new();
+    for k in 0..30i64 {
+        let t = 0.1 * k as f32;
+        let mut obs = vec![PersonObs::new(1, 2.5 + t, 0.0)];
+        if (10..20).contains(&k) {
+            obs.push(PersonObs::new(2, 0.1, -0.1));
+        } else if k >= 20 {
+            // Stepped aside, behind the robot on its left.
+            obs.push(PersonObs::new(2, -1.5, 1.5));
+        }
+        let out = p.update(&Observation {
+            time: Instant::from_millis(k * 100),
+            robot,
+            target_id: Some(1),
+            people: &obs,
+            map: None,
+        });
+        v.push(out.command.v);
+        covered.push(p.diagnostics().sensor_covered);
+    }
+    println!("v by cycle: {v:.2?}");
+    assert!(v[9] > 0.3, "following before: {v:?}");
+    assert!(covered[10..20].iter().all(|&c| c) && !covered[..10].iter().any(|&c| c));
+    // Braking at most limits.accel_v (1 m/s², set by `planner`) per cycle, then standing
+    // until the sensor is clear.
+    let step = p.config().limits.accel_v * 0.1 + 1e-4;
+    assert!(step < 0.2);
+    for k in 10..20 {
+        assert!(v[k] <= v[k - 1] + 1e-6, "slowing at {k}: {v:?}");
+        assert!(v[k - 1] - v[k] <= step, "within the bound at {k}: {v:?}");
+    }
+    assert!(v[19].abs() < 1e-6, "standing while covered: {v:?}");
+    assert!(v[29] > 0.1, "moves again once clear: {v:?}");
+
+    // Not observed any more: their track is extrapolated (a guess), which covers nothing.
+    let mut p = planner(true, false);
+    for k in 0..6i64 {
+        let mut obs = vec![PersonObs::new(1, 2.5 + 0.1 * k as f32, 0.0)];
+        if k < 5 {
+            obs.push(PersonObs::new(2, 0.1, -0.1));
+        }
+        p.update(&Observation {
+            time: Instant::from_millis(k * 100),
+            robot,
+            target_id: Some(1),
+            people: &obs,
+            map: None,
+        });
+        assert_eq!(p.diagnostics().sensor_covered, k < 5, "cycle {k}");
+    }
+
+    // 0.35 m from the sensor: not covered, the guard's other checks apply.
+    let (near, _, p) = run(true, false, &[target, (2, [-0.35, 0.0], [0.0, 0.0])], 10);
+    assert!(!p.diagnostics().sensor_covered);
+    assert!(near.command.v > 0.3, "{:?}", near.command);
+    // With the rule off the robot keeps going (the person over the sensor is behind the
+    // footprint centre, so the braking check does not hold it).
+    let mut c = PlannerConfig::default();
+    c.guard.blind_radius = 0.0;
+    c.limits.omega_min = -0.05;
+    c.limits.omega_max = 0.05;
+    let mut p = Planner::new(c).unwrap();
+    let mut last = Command::ZERO;
+    for k in 0..10i64 {
+        let t = 0.1 * k as f32;
+        let obs = [
+            PersonObs::new(1, 2.5 + t, 0.0),
+            PersonObs::new(2, -0.1, 0.0),
+        ];
+        last = p
+            .update(&Observation {
+                time: Instant::from_millis(k * 100),
+                robot,
+                target_id: Some(1),
+                people: &obs,
+                map: None,
+            })
+            .command;
+    }
+    assert!(!p.diagnostics().sensor_covered);
+    assert!(last.v > 0.1, "rule off: {last:?}");
+}
