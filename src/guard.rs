@@ -38,10 +38,18 @@
 //! theirs, and a robot that stops for everyone walking toward it would never move in a
 //! crowd.
 //!
+//! Someone whose velocity is not yet known (a track with fewer than two observations: just
+//! appeared from behind someone, or back after a blind scan) would read as standing; the
+//! guard counts them twice, standing and walking straight at the footprint centre at
+//! `unknown_speed` ([`guarded_velocity`]), and whichever limits more decides.
+//!
 //! A blind scan stops the robot ([`sensor_covered`]): when someone seen stands closer
-//! than `blind_radius` to the sensor (the pose origin), their body hides everyone beyond
-//! them, so nothing above holds; the command is then zero (braked within the acceleration
-//! bound) until they step away. Found on generated crowd scenes whose people ignore the
+//! than `blind_radius` to the sensor (`sensor_offset` ahead of the pose origin), their body
+//! hides everyone beyond them, so nothing above holds; the command is then zero until they
+//! step away (the planner brakes to it within its acceleration bound,
+//! `Planner::guard`; the benchmark's baselines, which call [`limit_command`] directly,
+//! stop in one step). It is a speed limit like the rest, released when the sensor is
+//! clear, not a latched stop. Found on generated crowd scenes whose people ignore the
 //! robot and walk through it: the robot drove off blind into someone it had never seen.
 //!
 //! Known gaps of the turn check (measured alternatives in docs/benchmark.md): a command
@@ -55,7 +63,7 @@
 //! Allocation-free and bounded: at most [`crate::capacity::MAX_PEOPLE`] people, at
 //! most [`MAX_SAMPLES`] samples per check, 2·(1 + [`BISECTIONS`]) checks (speed, then turn).
 
-use crate::config::{duration, non_negative_upto, positive_upto, ConfigError};
+use crate::config::{duration, non_negative_upto, positive_upto, within, ConfigError};
 use crate::predict::Predictions;
 use crate::types::{Command, Millis, Pose2, Vec2};
 use serde::{Deserialize, Serialize};
@@ -101,11 +109,18 @@ pub struct GuardConfig {
     pub half_length: f32,
     /// Half the footprint's width, m (default 0.29: the Scout Mini is 0.580 m wide).
     pub half_width: f32,
-    /// A person seen this cycle whose position is closer than this to the sensor (the pose
-    /// origin) covers it, m (default 0.3, the person's radius; 0 = never): the scan is then
-    /// blind, nobody beyond that person can be seen, and the guard stops the robot
-    /// ([`sensor_covered`]).
+    /// A person seen this cycle whose position is closer than this to the sensor covers it,
+    /// m (default 0.3, the person's radius; 0 = never): the scan is then blind, nobody
+    /// beyond that person can be seen, and the guard stops the robot ([`sensor_covered`]).
     pub blind_radius: f32,
+    /// Where the people sensor (the lidar) is, m ahead of the pose origin along the heading
+    /// (default 0: the perception host reports people from the pose origin).
+    pub sensor_offset: f32,
+    /// Speed assumed of someone whose velocity is not yet known (a track with fewer than two
+    /// observations: first seen this cycle, or seen once and then lost), walking straight at
+    /// the footprint centre, m/s (default 1.5: a brisk walk; 0 = taken as standing). See
+    /// [`guarded_velocity`].
+    pub unknown_speed: f32,
 }
 
 impl Default for GuardConfig {
@@ -123,6 +138,8 @@ impl Default for GuardConfig {
             half_length: 0.306,
             half_width: 0.29,
             blind_radius: 0.3,
+            sensor_offset: 0.0,
+            unknown_speed: 1.5,
         }
     }
 }
@@ -146,6 +163,8 @@ impl GuardConfig {
         non_negative_upto("planner.guard.half_length", self.half_length, 10.0)?;
         non_negative_upto("planner.guard.half_width", self.half_width, 10.0)?;
         non_negative_upto("planner.guard.blind_radius", self.blind_radius, 10.0)?;
+        non_negative_upto("planner.guard.unknown_speed", self.unknown_speed, 10.0)?;
+        within("planner.guard.sensor_offset", self.sensor_offset, -2.0, 2.0)?;
         Ok(())
     }
 }
@@ -194,7 +213,7 @@ pub const MAX_SAMPLES: usize = 400;
 pub const BISECTIONS: usize = 7;
 
 /// Up to this many people enter one check (the track table's capacity).
-const CAP: usize = crate::capacity::MAX_PEOPLE;
+const CAP: usize = 2 * crate::capacity::MAX_PEOPLE;
 
 /// The base's speed along its direction of travel `t` seconds into the reaction time, from
 /// the present speed `s0` toward the commanded `s_cmd` (both ≥ 0): up at most at `accel`,
@@ -551,7 +570,7 @@ pub fn limit_command(
     if cmd.v == 0.0 && cmd.omega == 0.0 {
         return (cmd, f32::INFINITY);
     }
-    if sensor_covered(cfg, pose, preds) {
+    if sensor_covered(cfg, pose, preds.iter().map(|q| (q.path[0], q.seen))) {
         return (Command::ZERO, 0.0);
     }
     let at = Scene {
@@ -561,10 +580,18 @@ pub fn limit_command(
         start,
     };
     // One filter for both checks: the reach of (v, ω) covers that of the turn alone.
+    let centre =
+        pose.position() + Vec2::new(libm::cosf(pose.theta), libm::sinf(pose.theta)) * body_offset;
+    // Someone whose velocity is unknown counts twice, standing and walking at the robot:
+    // whichever limits more (the sensing shift can carry the walking copy past the centre).
     let near = at.near(
         cmd.v,
         cmd.omega,
-        preds.iter().map(|q| (q.path[0], q.velocity)),
+        preds.iter().flat_map(|q| {
+            let assumed = guarded_velocity(cfg, centre, q);
+            let both = assumed != q.velocity;
+            core::iter::once((q.path[0], q.velocity)).chain(both.then_some((q.path[0], assumed)))
+        }),
     );
     let (v, limit) = if cmd.v.abs() > 0.0 && cmd.v.is_finite() {
         at.speed_limit(cmd.v, cmd.omega, &near)
@@ -582,20 +609,44 @@ pub fn limit_command(
     (Command::new(v, omega), limit)
 }
 
-/// Whether someone seen this cycle stands closer than `blind_radius` to the sensor at the
-/// pose origin: their body covers it, so the scan shows nothing beyond them and the people
-/// near the robot are unknown. The robot then stops (and stays stopped while it lasts):
-/// moving blind, it may drive into someone it cannot see. People extrapolated while unseen
-/// do not count (their position is a guess).
-pub fn sensor_covered(cfg: &GuardConfig, pose: &Pose2, preds: &Predictions) -> bool {
+/// The velocity the guard assumes of `q`: the measured one, or, while it is unknown (a
+/// track first seen this cycle has no velocity yet, and zero would count them as
+/// standing), `unknown_speed` straight at the footprint centre `centre`: someone who
+/// appears beside the robot (from behind someone else, or back from a blind scan) may be
+/// walking into it.
+pub fn guarded_velocity(cfg: &GuardConfig, centre: Vec2, q: &crate::predict::Prediction) -> Vec2 {
+    if q.velocity_known || !(cfg.unknown_speed > 0.0) {
+        return q.velocity;
+    }
+    let d = centre - q.path[0];
+    let n = libm::sqrtf(d.x * d.x + d.y * d.y);
+    if n > 1e-6 && n.is_finite() {
+        d * (cfg.unknown_speed / n)
+    } else {
+        Vec2::zeros()
+    }
+}
+
+/// Whether someone seen this cycle stands closer than `blind_radius` to the sensor
+/// (`sensor_offset` ahead of the pose origin); `people` are (position, seen now). Their
+/// body covers it, so the scan shows nothing beyond them and the people near the robot
+/// are unknown; the robot then stops (and stays stopped while it lasts): moving blind, it
+/// may drive into someone it cannot see. People extrapolated while unseen do not count
+/// (their position is a guess). Non-finite positions never cover it.
+pub fn sensor_covered(
+    cfg: &GuardConfig,
+    pose: &Pose2,
+    people: impl IntoIterator<Item = (Vec2, bool)>,
+) -> bool {
     if !(cfg.blind_radius > 0.0) {
         return false;
     }
-    let at = Vec2::new(pose.x, pose.y);
+    let at = Vec2::new(pose.x, pose.y)
+        + Vec2::new(libm::cosf(pose.theta), libm::sinf(pose.theta)) * cfg.sensor_offset;
     let r2 = cfg.blind_radius * cfg.blind_radius;
-    preds.iter().any(|q| {
-        let d = q.path[0] - at;
-        q.seen && d.x * d.x + d.y * d.y < r2
+    people.into_iter().any(|(p, seen)| {
+        let d = p - at;
+        seen && d.x * d.x + d.y * d.y < r2
     })
 }
 
@@ -603,6 +654,116 @@ pub fn sensor_covered(cfg: &GuardConfig, pose: &Pose2, preds: &Predictions) -> b
 mod tests {
     use super::*;
     use crate::config::Problem;
+
+    /// A prediction of someone at `p` (velocity `v`, known or not) for the unit tests.
+    fn person(p: (f32, f32), v: (f32, f32), known: bool) -> crate::predict::Prediction {
+        crate::predict::Prediction {
+            id: 7,
+            velocity: Vec2::new(v.0, v.1),
+            seen: true,
+            unseen_s: 0.0,
+            velocity_known: known,
+            path: [Vec2::new(p.0, p.1); crate::capacity::MAX_HORIZON + 1],
+        }
+    }
+
+    /// The sensor is `sensor_offset` ahead of the pose origin along the heading: robot at
+    /// (1, 2) facing +y with the sensor 0.25 m ahead, so at (1, 2.25).
+    #[test]
+    fn the_covered_sensor_is_where_the_offset_puts_it() {
+        let cfg = GuardConfig {
+            sensor_offset: 0.25,
+            ..GuardConfig::default()
+        };
+        let pose = Pose2::new(1.0, 2.0, core::f32::consts::FRAC_PI_2);
+        let at =
+            |x: f32, y: f32, seen: bool| sensor_covered(&cfg, &pose, [(Vec2::new(x, y), seen)]);
+        assert!(at(1.0, 2.45, true), "0.2 m from the sensor");
+        assert!(
+            !at(1.0, 1.85, true),
+            "0.15 m behind the pose origin: 0.4 m from the sensor"
+        );
+        assert!(
+            at(1.0, 1.98, true),
+            "0.27 m from the sensor, behind the pose origin"
+        );
+        assert!(
+            !at(1.0, 2.25, false),
+            "extrapolated, not seen: a guess covers nothing"
+        );
+        assert!(!at(f32::NAN, 2.25, true) && !at(f32::INFINITY, 2.25, true));
+        let off = GuardConfig {
+            blind_radius: 0.0,
+            ..cfg
+        };
+        assert!(!sensor_covered(&off, &pose, [(Vec2::new(1.0, 2.25), true)]));
+        // The default puts the sensor at the pose origin.
+        let d = GuardConfig::default();
+        assert!(sensor_covered(&d, &pose, [(Vec2::new(1.1, 2.1), true)]));
+        assert!(!sensor_covered(&d, &pose, [(Vec2::new(1.0, 2.45), true)]));
+    }
+
+    /// An unknown velocity is `unknown_speed` straight at the footprint centre (world
+    /// frame); a known one, or `unknown_speed` 0, is the measured velocity.
+    #[test]
+    fn an_unknown_velocity_walks_at_the_footprint_centre() {
+        let cfg = GuardConfig::default();
+        let centre = Vec2::new(1.0, 2.25);
+        let v = guarded_velocity(&cfg, centre, &person((1.0, 4.25), (0.0, 0.0), false));
+        assert!((v - Vec2::new(0.0, -1.5)).norm() < 1e-5, "{v:?}");
+        let v = guarded_velocity(&cfg, centre, &person((-2.0, 2.25), (0.0, 0.0), false));
+        assert!((v - Vec2::new(1.5, 0.0)).norm() < 1e-5, "{v:?}");
+        let known = guarded_velocity(&cfg, centre, &person((1.0, 4.25), (0.3, 0.0), true));
+        assert_eq!(known, Vec2::new(0.3, 0.0));
+        let off = GuardConfig {
+            unknown_speed: 0.0,
+            ..cfg
+        };
+        let v = guarded_velocity(&off, centre, &person((1.0, 4.25), (0.0, 0.0), false));
+        assert_eq!(v, Vec2::zeros());
+        // At the centre itself, or at a non-finite position: no direction, zero.
+        let v = guarded_velocity(&cfg, centre, &person((1.0, 2.25), (0.0, 0.0), false));
+        assert_eq!(v, Vec2::zeros());
+        let v = guarded_velocity(&cfg, centre, &person((f32::NAN, 2.0), (0.0, 0.0), false));
+        assert_eq!(v, Vec2::zeros());
+    }
+
+    /// Forward, with the footprint centre 0.25 m ahead of the pose and the robot facing
+    /// +y: someone first seen 0.9 m ahead of the centre limits the speed more than the same
+    /// person measured standing; someone just beside the centre (whom the walking copy's
+    /// sensing shift would carry past it) limits as much as standing.
+    #[test]
+    fn someone_first_seen_ahead_limits_the_speed() {
+        // The observation's age (sensing_ms 100) moves the walking copy on by 0.15 m.
+        let cfg = GuardConfig {
+            accel: 0.0,
+            accel_omega: 0.0,
+            ..GuardConfig::default()
+        };
+        let pose = Pose2::new(0.0, 0.0, core::f32::consts::FRAC_PI_2);
+        let mut preds = Predictions::new();
+        let cmd = Command::new(1.5, 0.0);
+        let limit = |preds: &Predictions| limit_command(&cfg, &pose, 0.25, STILL, cmd, preds).1;
+        preds.push_for_test(person((0.0, 1.15 + 0.25), (0.0, 0.0), true));
+        let standing = limit(&preds);
+        preds.clear_for_test();
+        preds.push_for_test(person((0.0, 1.15 + 0.25), (0.0, 0.0), false));
+        let first = limit(&preds);
+        assert!(first < standing, "first seen {first} < standing {standing}");
+        preds.clear_for_test();
+        // 0.1 m ahead of the centre (overlapping the footprint): standing, no speed fits;
+        // the walking copy alone would be carried behind the centre and not count.
+        preds.push_for_test(person((0.05, 0.25 + 0.1), (0.0, 0.0), true));
+        let standing = limit(&preds);
+        preds.clear_for_test();
+        preds.push_for_test(person((0.05, 0.25 + 0.1), (0.0, 0.0), false));
+        let first = limit(&preds);
+        assert_eq!(standing, 0.0);
+        assert!(
+            first <= standing,
+            "first seen {first} <= standing {standing}"
+        );
+    }
 
     fn pose() -> Pose2 {
         Pose2::new(0.0, 0.0, 0.0)

@@ -87,8 +87,9 @@ pub struct Diagnostics {
     pub guard_limit: f32,
     /// MPPI's linear velocity before the guard, m/s.
     pub unguarded_v: f32,
-    /// Someone seen stood over the sensor this cycle, so the guard stopped the robot
-    /// ([`crate::guard::sensor_covered`]).
+    /// Someone seen stood over the sensor this cycle ([`crate::guard::sensor_covered`]):
+    /// the guard holds the robot (its command is zero, braked within the acceleration
+    /// bound).
     pub sensor_covered: bool,
 }
 
@@ -244,7 +245,8 @@ impl Planner {
             &self.preds,
         );
         self.diag.guard_limit = limit;
-        self.diag.sensor_covered = crate::guard::sensor_covered(g, robot, &self.preds);
+        self.diag.sensor_covered =
+            crate::guard::sensor_covered(g, robot, self.preds.iter().map(|q| (q.path[0], q.seen)));
         // Under an acceleration bound, brake no harder than it allows.
         let dt = self.cfg.dt();
         let v = bounded_brake(guarded.v, cmd.v, start.v, self.cfg.limits.accel_v * dt);

@@ -201,7 +201,9 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
         let t = 0.1 * k as f32;
         let mut obs = vec![PersonObs::new(1, 2.5 + t, 0.0)];
         if (10..20).contains(&k) {
-            obs.push(PersonObs::new(2, 0.1, -0.1));
+            // Behind the footprint centre (the pose origin here), so that the braking
+            // check alone would not hold a forward command.
+            obs.push(PersonObs::new(2, -0.1, 0.1));
         } else if k >= 20 {
             // Stepped aside, behind the robot on its left.
             obs.push(PersonObs::new(2, -1.5, 1.5));
@@ -277,4 +279,62 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
     }
     assert!(!p.diagnostics().sensor_covered);
     assert!(last.v > 0.1, "rule off: {last:?}");
+}
+
+/// Someone first seen this cycle has no velocity yet; the guard takes them as walking
+/// straight at the robot at `guard.unknown_speed` (1.5 m/s), not as standing. MPPI (blind
+/// to pedestrians) backs away from the target walking toward the robot; a person appears
+/// 0.34 m behind the rear edge: reversing toward them is refused in the cycle they appear,
+/// allowed with `unknown_speed` 0 (a standing person that far fits the stop), and allowed
+/// again once two observations show them standing.
+#[test]
+fn someone_first_seen_is_taken_as_walking_at_the_robot() {
+    fn run(unknown_speed: f32, cycles_seen: i64) -> (Command, bool) {
+        let mut c = planner(true, true).config().clone();
+        c.guard.unknown_speed = unknown_speed;
+        let mut p = Planner::new(c).unwrap();
+        let robot = Pose2::new(0.0, 0.0, 0.0);
+        let mut last = Command::ZERO;
+        let cycles = 6;
+        for k in 0..cycles {
+            let t = 0.1 * k as f32;
+            let mut obs = vec![PersonObs::new(1, 1.0 - 0.3 * t, 0.0)];
+            if k >= cycles - cycles_seen {
+                obs.push(PersonObs::new(2, -0.95, 0.0));
+            }
+            last = p
+                .update(&Observation {
+                    time: Instant::from_millis(k * 100),
+                    robot,
+                    target_id: Some(1),
+                    people: &obs,
+                    map: None,
+                })
+                .command;
+        }
+        let known = p
+            .predictions()
+            .iter()
+            .any(|q| q.id == 2 && q.velocity_known);
+        (last, known)
+    }
+    let (unseen, _) = run(1.5, 0);
+    assert!(unseen.v < -0.05, "MPPI reverses: {unseen:?}");
+    let (first, known) = run(1.5, 1);
+    assert!(!known);
+    assert!(
+        first.v >= 0.0,
+        "refused toward someone just seen: {first:?}"
+    );
+    let (standing, _) = run(0.0, 1);
+    assert!(
+        standing.v < -0.05,
+        "taken as standing it fits: {standing:?}"
+    );
+    let (measured, known) = run(1.5, 2);
+    assert!(known);
+    assert!(
+        measured.v < -0.05,
+        "measured standing, it fits: {measured:?}"
+    );
 }

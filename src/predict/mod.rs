@@ -40,6 +40,9 @@ pub struct Prediction {
     pub seen: bool,
     /// Seconds since last seen (0 when seen now).
     pub unseen_s: f32,
+    /// The track has the two observations a velocity needs (false: seen once, now or
+    /// before; its `velocity` is zero for want of data, not measured).
+    pub velocity_known: bool,
     /// Predicted positions: `path[k]` at `now + k·dt` (`k = 0` is now), valid for
     /// `k ≤` [`Predictions::steps`].
     pub path: [Vec2; MAX_HORIZON + 1],
@@ -51,6 +54,7 @@ impl Prediction {
         velocity: Vec2::new(0.0, 0.0),
         seen: false,
         unseen_s: 0.0,
+        velocity_known: false,
         path: [Vec2::new(0.0, 0.0); MAX_HORIZON + 1],
     };
 
@@ -106,11 +110,25 @@ impl Predictions {
             p.id = track.id();
             p.seen = track.last_seen() == now;
             p.unseen_s = now.secs_since(track.last_seen()).max(0.0);
+            p.velocity_known = track.len() >= 2;
             p.velocity = predictor.predict(track, now, dt, steps, &mut p.path);
             if Some(track.id()) == target_id {
                 self.target = Some(i);
             }
         }
+    }
+
+    /// Adds one prediction as it is (unit tests of the guard); false when full.
+    #[cfg(test)]
+    pub(crate) fn push_for_test(&mut self, p: Prediction) -> bool {
+        self.people.push(p).is_ok()
+    }
+
+    /// Removes every prediction (unit tests of the guard).
+    #[cfg(test)]
+    pub(crate) fn clear_for_test(&mut self) {
+        self.people.clear();
+        self.target = None;
     }
 
     /// People predicted (target included).
