@@ -191,7 +191,7 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
 
     // Ten cycles following, then someone stands over the sensor for ten cycles; with the
     // Scout Mini's acceleration bound (the deploy file's 1 m/s²), so that braking is gradual.
-    let mut c = p.config().clone();
+    let mut c = *p.config();
     c.limits.accel_v = 1.0;
     let mut p = Planner::new(c).unwrap();
     let robot = Pose2::new(0.0, 0.0, 0.0);
@@ -290,7 +290,7 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
 #[test]
 fn someone_first_seen_is_taken_as_walking_at_the_robot() {
     fn run(unknown_speed: f32, cycles_seen: i64) -> (Command, bool) {
-        let mut c = planner(true, true).config().clone();
+        let mut c = *planner(true, true).config();
         c.guard.unknown_speed = unknown_speed;
         let mut p = Planner::new(c).unwrap();
         let robot = Pose2::new(0.0, 0.0, 0.0);
