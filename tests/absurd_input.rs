@@ -188,7 +188,14 @@ fn target_walking_through_the_robot() {
         // Where the guard has the target when the command acts: moved on at its 1 m/s by
         // the age of the observation (`guard.sensing_ms`).
         let tx = -0.5 + 0.1 * k as f32 + p.config().guard.sensing_ms.as_secs_f32();
-        if tx < -1e-3 {
+        let x = -0.5 + 0.1 * k as f32;
+        let r = p.config().guard.blind_radius;
+        if x * x < r * r {
+            // Over the sensor (the pose origin): the scan is blind, the guard holds the
+            // robot.
+            assert!(p.diagnostics().sensor_covered, "cycle {k}");
+            assert_eq!(out.command, Command::ZERO, "cycle {k}: blind: {out:?}");
+        } else if tx < -1e-3 {
             // Backing towards a target still behind the robot's centre, overlapping its
             // rear, would drive into them: the speed-and-separation guard refuses.
             assert_eq!(
