@@ -52,6 +52,14 @@
 //! clear, not a latched stop. Found on generated crowd scenes whose people ignore the
 //! robot and walk through it: the robot drove off blind into someone it had never seen.
 //!
+//! Known gaps of the two rules above (from an independent review; not measured): a
+//! velocity counts as known after two observations, not when the estimator says it has
+//! one (the Kalman estimator restarting after a gate failure gives zero with more); the
+//! blind stop releases as soon as the person is `blind_radius` from the sensor, with no
+//! hysteresis, and someone hidden meanwhile is taken as walking at the robot for their
+//! first cycle only; and someone pressed against the robot who hides a wide sector, but
+//! not over the sensor, does not count as blinding it.
+//!
 //! Known gaps of the turn check (measured alternatives in docs/benchmark.md): a command
 //! with any non-zero speed is judged by the speed rule alone, so a turn's sweep while
 //! travelling (even at a few cm/s) is not checked; a turn on the spot models forward
