@@ -33,7 +33,6 @@ fn run(
     cycles: i64,
 ) -> (adap_rpf::Output, Command, Box<Planner>) {
     let mut p = planner(guard, blind);
-    let robot = Pose2::new(0.0, 0.0, 0.0);
     let mut out: Option<adap_rpf::Output> = None;
     let mut before = Command::ZERO;
     for k in 0..cycles {
@@ -45,15 +44,21 @@ fn run(
             .iter()
             .map(|&(id, x, v)| PersonObs::new(id, x[0] + v[0] * t, x[1] + v[1] * t))
             .collect();
-        out = Some(p.update(&Observation {
-            time: Instant::from_millis(k * 100),
-            robot,
-            target_id: Some(1),
-            people: &obs,
-            map: None,
-        }));
+        out = Some(cycle(&mut p, k, &obs));
     }
     (out.unwrap(), before, p)
+}
+
+/// One planning cycle `k` (at k·100 ms) of a robot standing at the origin facing +x, with
+/// `people` observed and person 1 the target.
+fn cycle(p: &mut Planner, k: i64, people: &[PersonObs]) -> adap_rpf::Output {
+    p.update(&Observation {
+        time: Instant::from_millis(k * 100),
+        robot: Pose2::new(0.0, 0.0, 0.0),
+        target_id: Some(1),
+        people,
+        map: None,
+    })
 }
 
 /// A target walking away 5 m ahead and a pedestrian walking head-on at the robot between
@@ -194,7 +199,6 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
     let mut c = *p.config();
     c.limits.accel_v = 1.0;
     let mut p = Planner::new(c).unwrap();
-    let robot = Pose2::new(0.0, 0.0, 0.0);
     let mut v = Vec::new();
     let mut covered = Vec::new();
     for k in 0..30i64 {
@@ -208,13 +212,7 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
             // Stepped aside, behind the robot on its left.
             obs.push(PersonObs::new(2, -1.5, 1.5));
         }
-        let out = p.update(&Observation {
-            time: Instant::from_millis(k * 100),
-            robot,
-            target_id: Some(1),
-            people: &obs,
-            map: None,
-        });
+        let out = cycle(&mut p, k, &obs);
         v.push(out.command.v);
         covered.push(p.diagnostics().sensor_covered);
     }
@@ -239,13 +237,7 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
         if k < 5 {
             obs.push(PersonObs::new(2, 0.1, -0.1));
         }
-        p.update(&Observation {
-            time: Instant::from_millis(k * 100),
-            robot,
-            target_id: Some(1),
-            people: &obs,
-            map: None,
-        });
+        cycle(&mut p, k, &obs);
         assert_eq!(p.diagnostics().sensor_covered, k < 5, "cycle {k}");
     }
 
@@ -267,15 +259,7 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
             PersonObs::new(1, 2.5 + t, 0.0),
             PersonObs::new(2, -0.1, 0.0),
         ];
-        last = p
-            .update(&Observation {
-                time: Instant::from_millis(k * 100),
-                robot,
-                target_id: Some(1),
-                people: &obs,
-                map: None,
-            })
-            .command;
+        last = cycle(&mut p, k, &obs).command;
     }
     assert!(!p.diagnostics().sensor_covered);
     assert!(last.v > 0.1, "rule off: {last:?}");
@@ -293,7 +277,6 @@ fn someone_first_seen_is_taken_as_walking_at_the_robot() {
         let mut c = *planner(true, true).config();
         c.guard.unknown_speed = unknown_speed;
         let mut p = Planner::new(c).unwrap();
-        let robot = Pose2::new(0.0, 0.0, 0.0);
         let mut last = Command::ZERO;
         let cycles = 6;
         for k in 0..cycles {
@@ -302,15 +285,7 @@ fn someone_first_seen_is_taken_as_walking_at_the_robot() {
             if k >= cycles - cycles_seen {
                 obs.push(PersonObs::new(2, -0.95, 0.0));
             }
-            last = p
-                .update(&Observation {
-                    time: Instant::from_millis(k * 100),
-                    robot,
-                    target_id: Some(1),
-                    people: &obs,
-                    map: None,
-                })
-                .command;
+            last = cycle(&mut p, k, &obs).command;
         }
         let known = p
             .predictions()
