@@ -427,6 +427,24 @@ fn a_person_walking_into_a_moving_robot_is_not_its_fault() {
     );
 }
 
+/// Adap-RPF on `ep` twice, from scratch each time (determinism checks).
+fn adap_twice(
+    r: &crowd::Recording,
+    ep: &follow_bench::crowds::CrowdEpisode,
+    cfg: &PlannerConfig,
+    opt: &CrowdOptions,
+) -> (
+    follow_bench::crowds::CrowdMetrics,
+    follow_bench::crowds::CrowdMetrics,
+) {
+    let run = || {
+        run_method(r, ep, Method::AdapRpf, cfg, opt)
+            .unwrap()
+            .metrics
+    };
+    (run(), run())
+}
+
 #[test]
 fn episodes_are_deterministic() {
     let d = data_dir().expect("the ETH/UCY recordings: ../shared/crowds, or set CROWDS_DATA (a missing data set is a failure, not a skip)");
@@ -439,12 +457,7 @@ fn episodes_are_deterministic() {
             ..CrowdOptions::default()
         };
         for ep in eps.iter().take(3) {
-            let a = run_method(&r, ep, Method::AdapRpf, &cfg, &opt)
-                .unwrap()
-                .metrics;
-            let b = run_method(&r, ep, Method::AdapRpf, &cfg, &opt)
-                .unwrap()
-                .metrics;
+            let (a, b) = adap_twice(&r, ep, &cfg, &opt);
             let strip = |mut m: follow_bench::crowds::CrowdMetrics| {
                 m.bench.apt_ms = 0.0;
                 m
@@ -493,12 +506,7 @@ fn a_generated_crowd_scene_runs_through_the_replay() {
     let opt = CrowdOptions::default();
     let mut succeeded = 0;
     for ep in eps.iter().take(5) {
-        let a = run_method(&r, ep, Method::AdapRpf, &cfg, &opt)
-            .unwrap()
-            .metrics;
-        let b = run_method(&r, ep, Method::AdapRpf, &cfg, &opt)
-            .unwrap()
-            .metrics;
+        let (a, b) = adap_twice(&r, ep, &cfg, &opt);
         assert_eq!(a.ts, b.ts, "target {}", ep.target);
         assert_eq!(a.min_clearance_m, b.min_clearance_m, "target {}", ep.target);
         assert!(
