@@ -39,9 +39,10 @@
 //! crowd.
 //!
 //! Someone whose velocity is not yet known (a track with fewer than two observations: just
-//! appeared from behind someone, or back after a blind scan) would read as standing; the
-//! guard counts them twice, standing and walking straight at the footprint centre at
-//! `unknown_speed` ([`guarded_velocity`]), and whichever limits more decides.
+//! appeared from behind someone, or back after a blind scan) reads as standing; with
+//! `unknown_speed` > 0 (off by default) the guard counts them twice, standing and walking
+//! straight at the footprint centre at that speed ([`guarded_velocity`]), and whichever
+//! limits more decides.
 //!
 //! A blind scan stops the robot ([`sensor_covered`]): when someone seen stands closer
 //! than `blind_radius` to the sensor (`sensor_offset` ahead of the pose origin), their body
@@ -126,8 +127,9 @@ pub struct GuardConfig {
     pub sensor_offset: f32,
     /// Speed assumed of someone whose velocity is not yet known (a track with fewer than two
     /// observations: first seen this cycle, or seen once and then lost), walking straight at
-    /// the footprint centre, m/s (default 1.5: a brisk walk; 0 = taken as standing). See
-    /// [`guarded_velocity`].
+    /// the footprint centre, m/s (default 0: taken as standing; 1.5, a brisk walk, removed
+    /// the last at-fault contact on the recordings but made the robot fall behind in the
+    /// HIL crowd, docs/benchmark.md). See [`guarded_velocity`].
     pub unknown_speed: f32,
 }
 
@@ -147,7 +149,7 @@ impl Default for GuardConfig {
             half_width: 0.29,
             blind_radius: 0.3,
             sensor_offset: 0.0,
-            unknown_speed: 1.5,
+            unknown_speed: 0.0,
         }
     }
 }
@@ -715,7 +717,10 @@ mod tests {
     /// frame); a known one, or `unknown_speed` 0, is the measured velocity.
     #[test]
     fn an_unknown_velocity_walks_at_the_footprint_centre() {
-        let cfg = GuardConfig::default();
+        let cfg = GuardConfig {
+            unknown_speed: 1.5,
+            ..GuardConfig::default()
+        };
         let centre = Vec2::new(1.0, 2.25);
         let v = guarded_velocity(&cfg, centre, &person((1.0, 4.25), (0.0, 0.0), false));
         assert!((v - Vec2::new(0.0, -1.5)).norm() < 1e-5, "{v:?}");
@@ -746,6 +751,7 @@ mod tests {
         let cfg = GuardConfig {
             accel: 0.0,
             accel_omega: 0.0,
+            unknown_speed: 1.5,
             ..GuardConfig::default()
         };
         let pose = Pose2::new(0.0, 0.0, core::f32::consts::FRAC_PI_2);
