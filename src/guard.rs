@@ -598,9 +598,9 @@ pub fn limit_command(
         cmd.v,
         cmd.omega,
         preds.iter().flat_map(|q| {
-            let assumed = guarded_velocity(cfg, centre, q);
-            let both = assumed != q.velocity;
-            core::iter::once((q.path[0], q.velocity)).chain(both.then_some((q.path[0], assumed)))
+            let assumed = (!q.velocity_known && cfg.unknown_speed > 0.0)
+                .then(|| (q.path[0], guarded_velocity(cfg, centre, q)));
+            core::iter::once((q.path[0], q.velocity)).chain(assumed)
         }),
     );
     let (v, limit) = if cmd.v.abs() > 0.0 && cmd.v.is_finite() {
