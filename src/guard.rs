@@ -560,12 +560,28 @@ fn largest_fitting(max: f32, fits: impl Fn(f32) -> bool) -> f32 {
     lo
 }
 
+/// What [`limit_command`] decided for one command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Guarded {
+    /// The command to send.
+    pub command: Command,
+    /// The speed limit, m/s (∞ when nothing limits the speed or the guard is off; 0 while
+    /// the sensor is covered).
+    pub limit: f32,
+    /// Someone seen stands over the sensor ([`sensor_covered`]): the command is zero.
+    pub sensor_covered: bool,
+}
+
+/// The point `d` metres ahead of `pose` along its heading.
+fn ahead(pose: &Pose2, d: f32) -> Vec2 {
+    pose.position() + Vec2::new(libm::cosf(pose.theta), libm::sinf(pose.theta)) * d
+}
+
 /// The guard on `cmd` against everyone in `preds` (each one's position now, `path[0]`, and
-/// velocity): `cmd` with its linear velocity limited by [`limit_velocity`] and, when that
-/// leaves it standing, its turn rate by [`limit_turn`]; and the speed limit (∞ when nothing
-/// limits the speed or the guard is off). `start`
-/// is the base's present velocity. The one entry point of the planner and of the
-/// benchmark's baselines.
+/// velocity): zero while someone seen covers the sensor ([`sensor_covered`]); otherwise
+/// `cmd` with its linear velocity limited by [`limit_velocity`] and, when that leaves it
+/// standing, its turn rate by [`limit_turn`]; with the speed limit. `start` is the base's
+/// present velocity. The one entry point of the planner and of the benchmark's baselines.
 pub fn limit_command(
     cfg: &GuardConfig,
     pose: &Pose2,
@@ -573,15 +589,24 @@ pub fn limit_command(
     start: Command,
     cmd: Command,
     preds: &Predictions,
-) -> (Command, f32) {
+) -> Guarded {
+    let pass = |command| Guarded {
+        command,
+        limit: f32::INFINITY,
+        sensor_covered: false,
+    };
     if !cfg.enabled {
-        return (cmd, f32::INFINITY);
-    }
-    if cmd.v == 0.0 && cmd.omega == 0.0 {
-        return (cmd, f32::INFINITY);
+        return pass(cmd);
     }
     if sensor_covered(cfg, pose, preds.iter().map(|q| (q.path[0], q.seen))) {
-        return (Command::ZERO, 0.0);
+        return Guarded {
+            command: Command::ZERO,
+            limit: 0.0,
+            sensor_covered: true,
+        };
+    }
+    if cmd.v == 0.0 && cmd.omega == 0.0 {
+        return pass(cmd);
     }
     let at = Scene {
         cfg,
@@ -590,8 +615,7 @@ pub fn limit_command(
         start,
     };
     // One filter for both checks: the reach of (v, ω) covers that of the turn alone.
-    let centre =
-        pose.position() + Vec2::new(libm::cosf(pose.theta), libm::sinf(pose.theta)) * body_offset;
+    let centre = ahead(pose, body_offset);
     // Someone whose velocity is unknown counts twice, standing and walking at the robot:
     // whichever limits more (the sensing shift can carry the walking copy past the centre).
     let near = at.near(
@@ -616,7 +640,11 @@ pub fn limit_command(
     } else {
         at.turn_limit(cmd.omega, &near)
     };
-    (Command::new(v, omega), limit)
+    Guarded {
+        command: Command::new(v, omega),
+        limit,
+        sensor_covered: false,
+    }
 }
 
 /// The velocity the guard assumes of `q`: the measured one, or, while it is unknown (a
@@ -651,8 +679,7 @@ pub fn sensor_covered(
     if !(cfg.blind_radius > 0.0) {
         return false;
     }
-    let at = Vec2::new(pose.x, pose.y)
-        + Vec2::new(libm::cosf(pose.theta), libm::sinf(pose.theta)) * cfg.sensor_offset;
+    let at = ahead(pose, cfg.sensor_offset);
     let r2 = cfg.blind_radius * cfg.blind_radius;
     people.into_iter().any(|(p, seen)| {
         let d = p - at;
@@ -757,7 +784,7 @@ mod tests {
         let pose = Pose2::new(0.0, 0.0, core::f32::consts::FRAC_PI_2);
         let mut preds = Predictions::new();
         let cmd = Command::new(1.5, 0.0);
-        let limit = |preds: &Predictions| limit_command(&cfg, &pose, 0.25, STILL, cmd, preds).1;
+        let limit = |preds: &Predictions| limit_command(&cfg, &pose, 0.25, STILL, cmd, preds).limit;
         preds.push_for_test(person((0.0, 1.15 + 0.25), (0.0, 0.0), true));
         let standing = limit(&preds);
         preds.clear_for_test();

@@ -236,7 +236,7 @@ impl Planner {
         if !g.enabled || !cmd.v.is_finite() {
             return cmd;
         }
-        let (guarded, limit) = crate::guard::limit_command(
+        let checked = crate::guard::limit_command(
             g,
             robot,
             self.cfg.mppi.body_offset,
@@ -244,9 +244,9 @@ impl Planner {
             cmd,
             &self.preds,
         );
-        self.diag.guard_limit = limit;
-        self.diag.sensor_covered =
-            crate::guard::sensor_covered(g, robot, self.preds.iter().map(|q| (q.path[0], q.seen)));
+        self.diag.guard_limit = checked.limit;
+        self.diag.sensor_covered = checked.sensor_covered;
+        let guarded = checked.command;
         // Under an acceleration bound, brake no harder than it allows.
         let dt = self.cfg.dt();
         let v = bounded_brake(guarded.v, cmd.v, start.v, self.cfg.limits.accel_v * dt);

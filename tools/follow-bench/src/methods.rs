@@ -298,15 +298,15 @@ impl Tracker {
         drop(keep);
         // The same speed-and-separation guard as the planner's (`adap_rpf::guard`): a
         // safety layer of the robot, not part of either method.
-        let (cmd, _) = adap_rpf::guard::limit_command(
+        adap_rpf::guard::limit_command(
             &cfg.guard,
             &robot,
             m.body_offset,
             velocity,
             cmd,
             &self.preds,
-        );
-        cmd
+        )
+        .command
     }
 
     fn rollout(&self) -> Vec<V2> {
