@@ -40,9 +40,13 @@
 //!
 //! Someone whose velocity is not yet known (a track with fewer than two observations: just
 //! appeared from behind someone, or back after a blind scan) reads as standing; with
-//! `unknown_speed` > 0 (off by default) the guard counts them twice, standing and walking
-//! straight at the footprint centre at that speed ([`guarded_velocity`]), and whichever
-//! limits more decides.
+//! `unknown_speed` > 0 (default 1.5 m/s) the guard counts them twice: standing where they
+//! were seen, and standing where walking straight at the footprint centre at that speed
+//! would bring them by the time their next observation gives their velocity (one
+//! reaction time plus the observation's age, [`unknown_copy`]); whichever limits more
+//! decides. From then on their measured velocity is used. (Taking them as walking at the
+//! robot for the whole modelled stop, 1.4 s at the Scout Mini's braking, was measured
+//! and was too strong: docs/benchmark.md.)
 //!
 //! A blind scan stops the robot ([`sensor_covered`]): when someone seen stands closer
 //! than `blind_radius` to the sensor (`sensor_offset` ahead of the pose origin), their body
@@ -127,9 +131,8 @@ pub struct GuardConfig {
     pub sensor_offset: f32,
     /// Speed assumed of someone whose velocity is not yet known (a track with fewer than two
     /// observations: first seen this cycle, or seen once and then lost), walking straight at
-    /// the footprint centre, m/s (default 0: taken as standing; 1.5, a brisk walk, removed
-    /// the last at-fault contact on the recordings but made the robot fall behind in the
-    /// HIL crowd, docs/benchmark.md). See [`guarded_velocity`].
+    /// the footprint centre until their next observation, m/s (default 1.5, a brisk walk;
+    /// 0 = taken as standing). See [`unknown_copy`].
     pub unknown_speed: f32,
 }
 
@@ -149,7 +152,7 @@ impl Default for GuardConfig {
             half_width: 0.29,
             blind_radius: 0.3,
             sensor_offset: 0.0,
-            unknown_speed: 0.0,
+            unknown_speed: 1.5,
         }
     }
 }
@@ -616,15 +619,13 @@ pub fn limit_command(
     };
     // One filter for both checks: the reach of (v, ω) covers that of the turn alone.
     let centre = ahead(pose, body_offset);
-    // Someone whose velocity is unknown counts twice, standing and walking at the robot:
-    // whichever limits more (the sensing shift can carry the walking copy past the centre).
+    // Someone whose velocity is unknown counts twice, where seen and where a walk at the
+    // robot until the next observation would bring them: whichever limits more.
     let near = at.near(
         cmd.v,
         cmd.omega,
         preds.iter().flat_map(|q| {
-            let assumed = (!q.velocity_known && cfg.unknown_speed > 0.0)
-                .then(|| (q.path[0], guarded_velocity(cfg, centre, q)));
-            core::iter::once((q.path[0], q.velocity)).chain(assumed)
+            core::iter::once((q.path[0], q.velocity)).chain(unknown_copy(cfg, centre, q))
         }),
     );
     let (v, limit) = if cmd.v.abs() > 0.0 && cmd.v.is_finite() {
@@ -647,22 +648,31 @@ pub fn limit_command(
     }
 }
 
-/// The velocity the guard assumes of `q`: the measured one, or, while it is unknown (a
-/// track first seen this cycle has no velocity yet, and zero would count them as
-/// standing), `unknown_speed` straight at the footprint centre `centre`: someone who
-/// appears beside the robot (from behind someone else, or back from a blind scan) may be
-/// walking into it.
-pub fn guarded_velocity(cfg: &GuardConfig, centre: Vec2, q: &crate::predict::Prediction) -> Vec2 {
+/// The second copy the guard counts of `q` while its velocity is unknown (a track first
+/// seen this cycle has none yet, and zero counts them as standing), as (position,
+/// velocity): standing where walking at `unknown_speed` straight at the footprint centre
+/// `centre` would bring them within `reaction_ms` + `sensing_ms`, the time until their next
+/// observation measures their velocity (never past the centre); someone who appears beside
+/// the robot (from behind someone else, or back from a blind scan) may be walking into it.
+/// `None` when the velocity is known, the option is off (`unknown_speed` 0) or the
+/// position is not finite.
+pub fn unknown_copy(
+    cfg: &GuardConfig,
+    centre: Vec2,
+    q: &crate::predict::Prediction,
+) -> Option<(Vec2, Vec2)> {
     if q.velocity_known || !(cfg.unknown_speed > 0.0) {
-        return q.velocity;
+        return None;
     }
-    let d = centre - q.path[0];
+    let p = q.path[0];
+    let d = centre - p;
     let n = libm::sqrtf(d.x * d.x + d.y * d.y);
-    if n > 1e-6 && n.is_finite() {
-        d * (cfg.unknown_speed / n)
-    } else {
-        Vec2::zeros()
+    if !n.is_finite() {
+        return None;
     }
+    let walk = cfg.unknown_speed * (cfg.reaction_s() + cfg.sensing_ms.as_secs_f32());
+    let shift = if n > 1e-6 { d * (walk.min(n) / n) } else { Vec2::zeros() };
+    Some((p + shift, Vec2::zeros()))
 }
 
 /// Whether someone seen this cycle stands closer than `blind_radius` to the sensor
@@ -740,41 +750,54 @@ mod tests {
         assert!(!sensor_covered(&d, &pose, [(Vec2::new(1.0, 2.45), true)]));
     }
 
-    /// An unknown velocity is `unknown_speed` straight at the footprint centre (world
-    /// frame); a known one, or `unknown_speed` 0, is the measured velocity.
+    /// An unknown velocity adds a standing copy moved `unknown_speed` · (reaction +
+    /// sensing) straight toward the footprint centre (world frame), never past it; a known
+    /// velocity, `unknown_speed` 0 or a non-finite position adds none.
     #[test]
-    fn an_unknown_velocity_walks_at_the_footprint_centre() {
+    fn an_unknown_velocity_adds_a_copy_nearer_the_footprint_centre() {
         let cfg = GuardConfig {
             unknown_speed: 1.5,
             ..GuardConfig::default()
         };
+        // 1.5 m/s for 100 ms reaction + 100 ms sensing: 0.3 m.
         let centre = Vec2::new(1.0, 2.25);
-        let v = guarded_velocity(&cfg, centre, &person((1.0, 4.25), (0.0, 0.0), false));
-        assert!((v - Vec2::new(0.0, -1.5)).norm() < 1e-5, "{v:?}");
-        let v = guarded_velocity(&cfg, centre, &person((-2.0, 2.25), (0.0, 0.0), false));
-        assert!((v - Vec2::new(1.5, 0.0)).norm() < 1e-5, "{v:?}");
-        let known = guarded_velocity(&cfg, centre, &person((1.0, 4.25), (0.3, 0.0), true));
-        assert_eq!(known, Vec2::new(0.3, 0.0));
+        let copy = |c: &GuardConfig, p: (f32, f32), v: (f32, f32), known: bool| {
+            unknown_copy(c, centre, &person(p, v, known))
+        };
+        let (p, v) = copy(&cfg, (1.0, 4.25), (0.0, 0.0), false).unwrap();
+        assert!((p - Vec2::new(1.0, 3.95)).norm() < 1e-5, "{p:?}");
+        assert_eq!(v, Vec2::zeros());
+        let (p, _) = copy(&cfg, (-2.0, 2.25), (0.0, 0.0), false).unwrap();
+        assert!((p - Vec2::new(-1.7, 2.25)).norm() < 1e-5, "{p:?}");
+        // Closer than the walk: at the centre, not past it.
+        let (p, _) = copy(&cfg, (1.0, 2.45), (0.0, 0.0), false).unwrap();
+        assert!((p - centre).norm() < 1e-5, "{p:?}");
+        let (p, _) = copy(&cfg, (1.0, 2.25), (0.0, 0.0), false).unwrap();
+        assert_eq!(p, centre);
+        let slow = GuardConfig {
+            reaction_ms: Millis::new(50),
+            sensing_ms: Millis::ZERO,
+            ..cfg
+        };
+        let (p, _) = copy(&slow, (1.0, 4.25), (0.0, 0.0), false).unwrap();
+        assert!((p - Vec2::new(1.0, 4.175)).norm() < 1e-5, "{p:?}");
+        assert_eq!(copy(&cfg, (1.0, 4.25), (0.3, 0.0), true), None);
         let off = GuardConfig {
             unknown_speed: 0.0,
             ..cfg
         };
-        let v = guarded_velocity(&off, centre, &person((1.0, 4.25), (0.0, 0.0), false));
-        assert_eq!(v, Vec2::zeros());
-        // At the centre itself, or at a non-finite position: no direction, zero.
-        let v = guarded_velocity(&cfg, centre, &person((1.0, 2.25), (0.0, 0.0), false));
-        assert_eq!(v, Vec2::zeros());
-        let v = guarded_velocity(&cfg, centre, &person((f32::NAN, 2.0), (0.0, 0.0), false));
-        assert_eq!(v, Vec2::zeros());
+        assert_eq!(copy(&off, (1.0, 4.25), (0.0, 0.0), false), None);
+        assert_eq!(copy(&cfg, (f32::NAN, 2.0), (0.0, 0.0), false), None);
+        assert_eq!(copy(&cfg, (f32::INFINITY, 2.0), (0.0, 0.0), false), None);
     }
 
     /// Forward, with the footprint centre 0.25 m ahead of the pose and the robot facing
     /// +y: someone first seen 0.9 m ahead of the centre limits the speed more than the same
-    /// person measured standing; someone just beside the centre (whom the walking copy's
-    /// sensing shift would carry past it) limits as much as standing.
+    /// person measured standing; someone just beside the centre (whose copy is not moved
+    /// past it) limits as much as standing.
     #[test]
     fn someone_first_seen_ahead_limits_the_speed() {
-        // The observation's age (sensing_ms 100) moves the walking copy on by 0.15 m.
+        // The copy stands 0.3 m nearer: 1.5 m/s for reaction 100 ms + sensing 100 ms.
         let cfg = GuardConfig {
             accel: 0.0,
             accel_omega: 0.0,

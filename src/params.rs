@@ -297,7 +297,7 @@ pub const PARAMS: &[Param] = &[
     p("planner.guard.sensor_offset", "m", "—", incl(-2.0, 2.0),
         "where the people sensor is, ahead of the pose origin"),
     p("planner.guard.unknown_speed", "m/s", "—", incl(0.0, 10.0),
-        "speed assumed, straight at the footprint centre, of someone with fewer than two observations (their velocity not measured; 0 = standing, the default)"),
+        "speed assumed of someone with fewer than two observations (velocity not measured), walking at the footprint centre until their next observation (0 = standing)"),
     // [drive] (DriveConfig, src/drive/control.rs)
     p("drive.v_min", "m/s", "—", incl(-3.0, 0.0), "most negative linear velocity sent"),
     p("drive.v_max", "m/s", "—", Between(Excl(0.0), Incl(3.0)), "largest linear velocity sent"),
