@@ -419,6 +419,11 @@ pub struct MppiConfig {
     /// Weight of the map keep-out `w_map·max(0, r² − d²)` per step (same form as
     /// encroachment; default 1000, as the collision keep-out).
     pub w_map: f32,
+    /// Time constant τ of the keep-outs' weight along the horizon, s: the people's (and the
+    /// target's) keep-outs at step k weigh exp(−k·dt/τ) of their weight, predictions further
+    /// ahead counting less (`model::keepout_decay_ratio`); 0 = every step alike, as the
+    /// paper (the default). The static map's keep-out does not decay.
+    pub keepout_decay_s: f32,
     /// Seed of the deterministic noise generator.
     pub seed: u64,
     /// Enable switches of the stage costs, MPPI's critics ([`crate::critic::MppiCritic`];
@@ -447,6 +452,7 @@ impl Default for MppiConfig {
             map_keepout: true,
             map_clearance: 0.5,
             w_map: 1000.0,
+            keepout_decay_s: 0.0,
             seed: 0x5eed_ada9,
             critics: MppiCritics::ALL_ON,
         }
@@ -822,6 +828,13 @@ impl PlannerConfig {
             });
         }
         non_negative("planner.mppi.w_map", m.w_map)?;
+        non_negative("planner.mppi.keepout_decay_s", m.keepout_decay_s)?;
+        if m.keepout_decay_s > 100.0 {
+            return Err(ConfigError {
+                field: "planner.mppi.keepout_decay_s",
+                problem: Problem::OutOfRange,
+            });
+        }
 
         let l = &self.limits;
         finite("planner.limits.v_min", l.v_min)?;
@@ -998,6 +1011,12 @@ mod tests {
             "planner.limits.v_min"
         );
         assert_eq!(err(|c| c.limits.v_max = 11.0).field, "planner.limits.v_max");
+        for bad in [f32::NAN, -0.1, 101.0, f32::INFINITY] {
+            assert_eq!(
+                err(|c| c.mppi.keepout_decay_s = bad).field,
+                "planner.mppi.keepout_decay_s"
+            );
+        }
         assert_eq!(
             err(|c| c.mppi.map_clearance = f32::NAN).field,
             "planner.mppi.map_clearance"

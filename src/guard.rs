@@ -671,7 +671,11 @@ pub fn unknown_copy(
         return None;
     }
     let walk = cfg.unknown_speed * (cfg.reaction_s() + cfg.sensing_ms.as_secs_f32());
-    let shift = if n > 1e-6 { d * (walk.min(n) / n) } else { Vec2::zeros() };
+    let shift = if n > 1e-6 {
+        d * (walk.min(n) / n)
+    } else {
+        Vec2::zeros()
+    };
     Some((p + shift, Vec2::zeros()))
 }
 

@@ -53,6 +53,9 @@ pub(crate) struct Params {
     pub(crate) current: (f32, f32),
     /// Footprint-centre offset along the heading, m.
     pub(crate) body_offset: f32,
+    /// Per-step ratio of the keep-outs' weight ([`super::model::keepout_decay_ratio`]; 1 =
+    /// no decay).
+    pub(crate) decay: f32,
 }
 
 impl Params {
@@ -77,6 +80,7 @@ impl Params {
             ),
             current: (0.0, 0.0),
             body_offset: m.body_offset,
+            decay: super::model::keepout_decay_ratio(cfg.dt(), m.keepout_decay_s),
         }
     }
 
@@ -213,11 +217,14 @@ impl Scratch {
         let mut pairs = 0u32;
         let mut map_steps = 0u32;
         let mut act: [(f32, f32, f32, f32); MAX_KEEPOUTS] = [(0.0, 0.0, 0.0, 0.0); MAX_KEEPOUTS];
+        // The keep-outs' weight factor at step t + 1.
+        let mut fade = 1.0f32;
 
         for t in 0..p.steps {
             let (ov, ow) = offsets[t];
             let u = (u_v[t], u_w[t]);
             let g = goals[t];
+            fade *= p.decay;
             let mut lo_x = [f32::INFINITY; LANES];
             let mut lo_y = [f32::INFINITY; LANES];
             let mut hi_x = [f32::NEG_INFINITY; LANES];
@@ -272,7 +279,7 @@ impl Scratch {
                 let dy = (by0 - q.y).max(q.y - by1).max(0.0);
                 let r2 = ko.radius * ko.radius;
                 if ko.weight > 0.0 && r2 > 0.0 && goal_cost(dx, dy) < r2 && na < act.len() {
-                    act[na] = (q.x, q.y, r2, ko.weight);
+                    act[na] = (q.x, q.y, r2, ko.weight * fade);
                     na += 1;
                 }
             }

@@ -291,7 +291,9 @@ impl Mppi {
         let mut pose = start;
         self.optimal[0] = pose;
         let mut cost = 0.0;
+        let mut fade = 1.0f32;
         for t in 0..p.steps {
+            fade *= p.decay;
             let (v, w) = (self.u_v[t], self.u_w[t]);
             pose.x += v * libm::cosf(pose.theta) * p.dt;
             pose.y += v * libm::sinf(pose.theta) * p.dt;
@@ -308,7 +310,7 @@ impl Mppi {
             for ko in keepouts {
                 let c = ko.path[t + 1];
                 let d2 = model::goal_cost(bx - c.x, by - c.y);
-                let enc = ko.weight * model::encroachment(d2, ko.radius * ko.radius);
+                let enc = ko.weight * fade * model::encroachment(d2, ko.radius * ko.radius);
                 cost += enc;
                 parts[ko.critic.index()] += enc;
             }

@@ -38,6 +38,19 @@ pub fn encroachment(d2: f32, d_safe2: f32) -> f32 {
     fast_max(d_safe2 - d2, 0.0)
 }
 
+/// Per-step ratio of the keep-outs' weight along the horizon (not in the paper, whose
+/// Eq. 14 weighs every step alike): a keep-out at step k weighs its weight times
+/// `ratio`^k, `ratio` = exp(−dt/τ), so a prediction k·dt ahead counts exp(−k·dt/τ) (the
+/// further ahead, the less certain, and the plan is redone every cycle). τ = `decay_s`;
+/// 0 (or not finite) gives 1: no decay.
+pub fn keepout_decay_ratio(dt: f32, decay_s: f32) -> f32 {
+    if decay_s > 0.0 && decay_s.is_finite() {
+        libm::expf(-dt / decay_s)
+    } else {
+        1.0
+    }
+}
+
 /// Control-effort cost (paper Eq. 15): |u_k|₂ = √(v² + ω²) (a norm, not squared; the
 /// square root is `math::sqrt_fast`, which vectorises).
 #[inline(always)]
@@ -55,6 +68,20 @@ pub fn control_cost(gamma: f32, u: (f32, f32), eps: (f32, f32), inv_var: (f32, f
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// τ 1 s at dt 0.1 s: each step weighs e^−0.1 of the one before, so ten steps (1 s
+    /// ahead) weigh 1/e; τ 0, negative or not finite: no decay.
+    #[test]
+    fn keepout_decay_hand_values() {
+        let r = keepout_decay_ratio(0.1, 1.0);
+        assert!((r - 0.904_837_4).abs() < 1e-6, "{r}");
+        let ten = (0..10).fold(1.0f32, |f, _| f * r);
+        assert!((ten - core::f32::consts::E.recip()).abs() < 1e-5, "{ten}");
+        assert!((keepout_decay_ratio(0.1, 2.0) - 0.951_229_4).abs() < 1e-6);
+        for off in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+            assert_eq!(keepout_decay_ratio(0.1, off), 1.0, "{off}");
+        }
+    }
 
     #[test]
     fn eq11_step_hand_values() {
