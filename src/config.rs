@@ -422,7 +422,10 @@ pub struct MppiConfig {
     /// Time constant τ of the keep-outs' weight along the horizon, s: the people's (and the
     /// target's) keep-outs at step k weigh exp(−k·dt/τ) of their weight, predictions further
     /// ahead counting less (`model::keepout_decay_ratio`); 0 = every step alike, as the
-    /// paper (the default). The static map's keep-out does not decay.
+    /// paper, and the default: 0.5 s gained TSR with exact observations but cost at-fault
+    /// contacts with the noisy detector, and lets the plan into the collision radius of
+    /// people standing still, whose prediction is no guess (docs/benchmark.md). The static
+    /// map's keep-out does not decay.
     pub keepout_decay_s: f32,
     /// Seed of the deterministic noise generator.
     pub seed: u64,
@@ -683,6 +686,7 @@ impl PlannerConfig {
         c.mppi.w_collision = 0.0;
         c.mppi.target_clearance = 0.8;
         c.mppi.w_target = 4.0;
+        c.mppi.keepout_decay_s = 0.0;
         c.limits.v_min = 0.0;
         c.guard.enabled = false;
         // The reference keeps every track ever seen and predicts it from its last

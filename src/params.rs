@@ -248,7 +248,7 @@ pub const PARAMS: &[Param] = &[
         "clearance from the footprint centre to an occupied cell: Scout Mini half-diagonal 0.42 m + margin (0 = off)"),
     p("planner.mppi.w_map", "", "—", NON_NEG,
         "weight of the map keep-out w_map·max(0, r² − d²) per step"),
-    p("planner.mppi.keepout_decay_s", "s", "—", incl(0.0, 100.0),
+    p("planner.mppi.keepout_decay_s", "s", "ref. 0", incl(0.0, 100.0),
         "time constant of the people's keep-out weights along the horizon: step k weighs exp(−k·dt/τ) (0 = no decay, as the paper)"),
     p("planner.mppi.seed", "", "—", Any, "seed of the noise generator (same inputs and seed: bit-identical output)"),
     // [planner.limits]
