@@ -43,9 +43,13 @@
 //! `unknown_speed` > 0 (default 1.5 m/s) the guard counts them twice: standing where they
 //! were seen, and standing where walking straight at the footprint centre at that speed
 //! would bring them by the time their next observation gives their velocity (one
-//! reaction time plus the observation's age, [`unknown_copy`]); whichever limits more
-//! decides. From then on their measured velocity is used. (Taking them as walking at the
-//! robot for the whole modelled stop, 1.4 s at the Scout Mini's braking, was measured
+//! reaction time plus the observation's age, plus the time unseen for a track seen once
+//! and then lost; the walk ends at the footprint's edge, [`unknown_copy`]); whichever
+//! limits more decides. From then on their measured velocity is used. The copy stands: a
+//! walker is not modelled walking on during the robot's stop, so if the next cycle's
+//! measured velocity shows that the stop no longer fits, the base is already moving (the
+//! residual risk of this weak form). (Taking them as walking at the robot for the whole
+//! modelled stop, 1.6 s from the Scout Mini's 1.5 m/s at its 1 m/s² braking, was measured
 //! and was too strong: docs/benchmark.md.)
 //!
 //! A blind scan stops the robot ([`sensor_covered`]): when someone seen stands closer
@@ -61,8 +65,8 @@
 //! velocity counts as known after two observations, not when the estimator says it has
 //! one (the Kalman estimator restarting after a gate failure gives zero with more); the
 //! blind stop releases as soon as the person is `blind_radius` from the sensor, with no
-//! hysteresis, and someone hidden meanwhile is taken as walking at the robot for their
-//! first cycle only; and someone pressed against the robot who hides a wide sector, but
+//! hysteresis, and someone hidden meanwhile is counted one walk nearer for their first
+//! cycle only; and someone pressed against the robot who hides a wide sector, but
 //! not over the sensor, does not count as blinding it.
 //!
 //! Known gaps of the turn check (measured alternatives in docs/benchmark.md): a command
@@ -73,7 +77,8 @@
 //! footprint has the smallest gap there is, so turning further into them is not seen as
 //! closing it.
 //!
-//! Allocation-free and bounded: at most [`crate::capacity::MAX_PEOPLE`] people, at
+//! Allocation-free and bounded: at most 2·[`crate::capacity::MAX_PEOPLE`] entries (each
+//! person and, while their velocity is unknown, their copy), at
 //! most [`MAX_SAMPLES`] samples per check, 2·(1 + [`BISECTIONS`]) checks (speed, then turn).
 
 use crate::config::{duration, non_negative_upto, positive_upto, within, ConfigError};
@@ -131,8 +136,8 @@ pub struct GuardConfig {
     pub sensor_offset: f32,
     /// Speed assumed of someone whose velocity is not yet known (a track with fewer than two
     /// observations: first seen this cycle, or seen once and then lost), walking straight at
-    /// the footprint centre until their next observation, m/s (default 1.5, a brisk walk;
-    /// 0 = taken as standing). See [`unknown_copy`].
+    /// the footprint centre (up to its edge) until their next observation, m/s (default 1.5,
+    /// a brisk walk; 0 = taken as standing). See [`unknown_copy`].
     pub unknown_speed: f32,
 }
 
@@ -400,7 +405,7 @@ pub fn stop_fits(
 /// `v` limited so that [`stop_fits`] (the largest such speed, same sign, to 1/128 of
 /// `|v|` by bisection: 0.016 m/s at 2 m/s); unchanged when its stop already fits. Returns the velocity and the
 /// limit (∞ when `v` was not limited). `start` is the base's present velocity (see
-/// [`stop_fits`]). Non-finite people are ignored; at most [`crate::capacity::MAX_PEOPLE`]
+/// [`stop_fits`]). Non-finite people are ignored; at most 2·[`crate::capacity::MAX_PEOPLE`]
 /// are considered (the first ones).
 pub fn limit_velocity(
     cfg: &GuardConfig,
@@ -625,7 +630,8 @@ pub fn limit_command(
         cmd.v,
         cmd.omega,
         preds.iter().flat_map(|q| {
-            core::iter::once((q.path[0], q.velocity)).chain(unknown_copy(cfg, centre, q))
+            core::iter::once((q.path[0], q.velocity))
+                .chain(unknown_copy(cfg, centre, pose.theta, q))
         }),
     );
     let (v, limit) = if cmd.v.abs() > 0.0 && cmd.v.is_finite() {
@@ -648,20 +654,26 @@ pub fn limit_command(
     }
 }
 
-/// The second copy the guard counts of `q` while its velocity is unknown (a track first
-/// seen this cycle has none yet, and zero counts them as standing), as (position,
-/// velocity): standing where walking at `unknown_speed` straight at the footprint centre
-/// `centre` would bring them within `reaction_ms` + `sensing_ms`, the time until their next
-/// observation measures their velocity (never past the centre); someone who appears beside
-/// the robot (from behind someone else, or back from a blind scan) may be walking into it.
-/// `None` when the velocity is known, the option is off (`unknown_speed` 0) or the
-/// position is not finite.
+/// The second copy the guard counts of `q` while its velocity is unknown (a track with one
+/// observation has none yet, and zero counts them as standing), as (position, velocity):
+/// standing where walking at `unknown_speed` straight at the footprint centre `centre`
+/// would bring them by their next observation, which measures their velocity: within
+/// `reaction_ms` + `sensing_ms`, plus the time they have been unseen (`unseen_s`, a track
+/// seen once and then lost). Someone who appears beside the robot (from behind someone
+/// else, or back from a blind scan) may be walking into it. The walk ends at the
+/// footprint's edge (`half_length` × `half_width` about `centre`, facing `heading`): a
+/// disc centred inside the box has the same gap whatever the robot does
+/// ([`footprint_gap`]), and one at the centre is ahead of no motion, so walking further
+/// would make a faster walker count for less. Someone already at or inside the edge is
+/// copied where they are. `None` when the velocity is known, the option is off
+/// (`unknown_speed` 0) or the position or heading is not finite.
 pub fn unknown_copy(
     cfg: &GuardConfig,
     centre: Vec2,
+    heading: f32,
     q: &crate::predict::Prediction,
 ) -> Option<(Vec2, Vec2)> {
-    if q.velocity_known || !(cfg.unknown_speed > 0.0) {
+    if q.velocity_known || !(cfg.unknown_speed > 0.0) || !heading.is_finite() {
         return None;
     }
     let p = q.path[0];
@@ -670,13 +682,35 @@ pub fn unknown_copy(
     if !n.is_finite() {
         return None;
     }
-    let walk = cfg.unknown_speed * (cfg.reaction_s() + cfg.sensing_ms.as_secs_f32());
-    let shift = if n > 1e-6 {
-        d * (walk.min(n) / n)
+    let unseen = if q.unseen_s.is_finite() {
+        q.unseen_s.max(0.0)
     } else {
-        Vec2::zeros()
+        0.0
     };
-    Some((p + shift, Vec2::zeros()))
+    let walk = cfg.unknown_speed * (cfg.reaction_s() + cfg.sensing_ms.as_secs_f32() + unseen);
+    let edge = edge_distance(cfg, -d, n, heading);
+    if !(n > edge) {
+        return Some((p, Vec2::zeros()));
+    }
+    let to = (n - walk).max(edge);
+    Some((p + d * ((n - to) / n), Vec2::zeros()))
+}
+
+/// How far from the footprint centre, along the world-frame direction `dir` (length `n`
+/// > 0) of the robot facing `heading`, a point leaves the footprint box, plus 1 cm, m.
+fn edge_distance(cfg: &GuardConfig, dir: Vec2, n: f32, heading: f32) -> f32 {
+    let (s, c) = (libm::sinf(heading), libm::cosf(heading));
+    // The unit direction in the robot's frame.
+    let ux = (c * dir.x + s * dir.y) / n;
+    let uy = (-s * dir.x + c * dir.y) / n;
+    let along = |half: f32, u: f32| {
+        if u.abs() > 1e-6 {
+            half / u.abs()
+        } else {
+            f32::INFINITY
+        }
+    };
+    along(cfg.half_length, ux).min(along(cfg.half_width, uy)) + 0.01
 }
 
 /// Whether someone seen this cycle stands closer than `blind_radius` to the sensor
@@ -755,27 +789,35 @@ mod tests {
     }
 
     /// An unknown velocity adds a standing copy moved `unknown_speed` · (reaction +
-    /// sensing) straight toward the footprint centre (world frame), never past it; a known
-    /// velocity, `unknown_speed` 0 or a non-finite position adds none.
+    /// sensing + time unseen) straight toward the footprint centre (world frame), ending at
+    /// the footprint's edge; a known velocity, `unknown_speed` 0 or a non-finite position
+    /// or heading adds none.
     #[test]
     fn an_unknown_velocity_adds_a_copy_nearer_the_footprint_centre() {
         let cfg = GuardConfig {
             unknown_speed: 1.5,
             ..GuardConfig::default()
         };
-        // 1.5 m/s for 100 ms reaction + 100 ms sensing: 0.3 m.
+        // 1.5 m/s for 100 ms reaction + 100 ms sensing: 0.3 m. The robot faces +y, so its
+        // box reaches half_length (0.306 m) along y and half_width (0.29 m) along x.
         let centre = Vec2::new(1.0, 2.25);
+        let heading = core::f32::consts::FRAC_PI_2;
         let copy = |c: &GuardConfig, p: (f32, f32), v: (f32, f32), known: bool| {
-            unknown_copy(c, centre, &person(p, v, known))
+            unknown_copy(c, centre, heading, &person(p, v, known))
         };
         let (p, v) = copy(&cfg, (1.0, 4.25), (0.0, 0.0), false).unwrap();
         assert!((p - Vec2::new(1.0, 3.95)).norm() < 1e-5, "{p:?}");
         assert_eq!(v, Vec2::zeros());
         let (p, _) = copy(&cfg, (-2.0, 2.25), (0.0, 0.0), false).unwrap();
         assert!((p - Vec2::new(-1.7, 2.25)).norm() < 1e-5, "{p:?}");
-        // Closer than the walk: at the centre, not past it.
+        // Nearer than the walk from the edge: the walk ends 1 cm outside the box.
+        let (p, _) = copy(&cfg, (1.0, 2.75), (0.0, 0.0), false).unwrap();
+        assert!((p - Vec2::new(1.0, 2.25 + 0.316)).norm() < 1e-5, "{p:?}");
+        let (p, _) = copy(&cfg, (1.5, 2.25), (0.0, 0.0), false).unwrap();
+        assert!((p - Vec2::new(1.0 + 0.30, 2.25)).norm() < 1e-5, "{p:?}");
+        // Already inside the edge, or at the centre: copied where they are.
         let (p, _) = copy(&cfg, (1.0, 2.45), (0.0, 0.0), false).unwrap();
-        assert!((p - centre).norm() < 1e-5, "{p:?}");
+        assert_eq!(p, Vec2::new(1.0, 2.45));
         let (p, _) = copy(&cfg, (1.0, 2.25), (0.0, 0.0), false).unwrap();
         assert_eq!(p, centre);
         let slow = GuardConfig {
@@ -785,6 +827,15 @@ mod tests {
         };
         let (p, _) = copy(&slow, (1.0, 4.25), (0.0, 0.0), false).unwrap();
         assert!((p - Vec2::new(1.0, 4.175)).norm() < 1e-5, "{p:?}");
+        // Seen once, then unseen for 0.4 s: they may have walked 0.6 s at the robot.
+        let mut lost = person((1.0, 4.25), (0.0, 0.0), false);
+        lost.seen = false;
+        lost.unseen_s = 0.4;
+        let (p, _) = unknown_copy(&cfg, centre, heading, &lost).unwrap();
+        assert!((p - Vec2::new(1.0, 3.35)).norm() < 1e-5, "{p:?}");
+        lost.unseen_s = f32::NAN;
+        let (p, _) = unknown_copy(&cfg, centre, heading, &lost).unwrap();
+        assert!((p - Vec2::new(1.0, 3.95)).norm() < 1e-5, "{p:?}");
         assert_eq!(copy(&cfg, (1.0, 4.25), (0.3, 0.0), true), None);
         let off = GuardConfig {
             unknown_speed: 0.0,
@@ -793,12 +844,15 @@ mod tests {
         assert_eq!(copy(&off, (1.0, 4.25), (0.0, 0.0), false), None);
         assert_eq!(copy(&cfg, (f32::NAN, 2.0), (0.0, 0.0), false), None);
         assert_eq!(copy(&cfg, (f32::INFINITY, 2.0), (0.0, 0.0), false), None);
+        let q = person((1.0, 4.25), (0.0, 0.0), false);
+        assert_eq!(unknown_copy(&cfg, centre, f32::NAN, &q), None);
     }
 
     /// Forward, with the footprint centre 0.25 m ahead of the pose and the robot facing
-    /// +y: someone first seen 0.9 m ahead of the centre limits the speed more than the same
-    /// person measured standing; someone just beside the centre (whose copy is not moved
-    /// past it) limits as much as standing.
+    /// +y: someone first seen 1.15 m ahead of the centre limits the speed more than the
+    /// same person measured standing; and a faster assumed walk never limits less (the
+    /// copy stops at the footprint's edge, not at the centre, where it would count for
+    /// nothing).
     #[test]
     fn someone_first_seen_ahead_limits_the_speed() {
         // The copy stands 0.3 m nearer: 1.5 m/s for reaction 100 ms + sensing 100 ms.
@@ -811,26 +865,61 @@ mod tests {
         let pose = Pose2::new(0.0, 0.0, core::f32::consts::FRAC_PI_2);
         let mut preds = Predictions::new();
         let cmd = Command::new(1.5, 0.0);
-        let limit = |preds: &Predictions| limit_command(&cfg, &pose, 0.25, STILL, cmd, preds).limit;
+        let limit = |c: &GuardConfig, preds: &Predictions| {
+            limit_command(c, &pose, 0.25, STILL, cmd, preds).limit
+        };
         preds.push_for_test(person((0.0, 1.15 + 0.25), (0.0, 0.0), true));
-        let standing = limit(&preds);
+        let standing = limit(&cfg, &preds);
         preds.clear_for_test();
         preds.push_for_test(person((0.0, 1.15 + 0.25), (0.0, 0.0), false));
-        let first = limit(&preds);
+        let first = limit(&cfg, &preds);
         assert!(first < standing, "first seen {first} < standing {standing}");
+        // First seen 0.75 m ahead of the centre, 0.14 m clear of the footprint: the limit
+        // falls as the assumed walking speed rises, and stays at zero.
         preds.clear_for_test();
-        // 0.1 m ahead of the centre (overlapping the footprint): standing, no speed fits;
-        // the walking copy alone would be carried behind the centre and not count.
-        preds.push_for_test(person((0.05, 0.25 + 0.1), (0.0, 0.0), true));
-        let standing = limit(&preds);
-        preds.clear_for_test();
-        preds.push_for_test(person((0.05, 0.25 + 0.1), (0.0, 0.0), false));
-        let first = limit(&preds);
-        assert_eq!(standing, 0.0);
-        assert!(
-            first <= standing,
-            "first seen {first} <= standing {standing}"
-        );
+        preds.push_for_test(person((0.0, 0.75 + 0.25), (0.0, 0.0), false));
+        let mut last = f32::INFINITY;
+        for speed in [0.0, 0.5, 1.5, 3.5, 5.0, 10.0] {
+            let c = GuardConfig {
+                unknown_speed: speed,
+                ..cfg
+            };
+            let l = limit(&c, &preds);
+            assert!(l <= last, "unknown_speed {speed}: limit {l} above {last}");
+            if speed >= 1.5 {
+                assert_eq!(l, 0.0, "unknown_speed {speed}");
+            }
+            last = l;
+        }
+    }
+
+    /// Standing and turning: someone first seen beside the front corner limits the turn
+    /// when their velocity is unknown (their copy one walk nearer), not when it is known
+    /// to be zero or the option is off.
+    #[test]
+    fn someone_first_seen_beside_limits_a_turn_on_the_spot() {
+        let cfg = GuardConfig {
+            unknown_speed: 1.5,
+            ..GuardConfig::default()
+        };
+        let off = GuardConfig {
+            unknown_speed: 0.0,
+            ..cfg
+        };
+        let pose = pose();
+        let start = Command::new(0.0, 1.0);
+        let cmd = Command::new(0.0, 1.0);
+        let turn = |c: &GuardConfig, known: bool| {
+            let mut preds = Predictions::new();
+            preds.push_for_test(person((0.5, 0.866), (0.0, 0.0), known));
+            limit_command(c, &pose, 0.0, start, cmd, &preds)
+                .command
+                .omega
+        };
+        assert_eq!(turn(&off, false), 1.0);
+        assert_eq!(turn(&cfg, true), 1.0);
+        let first = turn(&cfg, false);
+        assert!(first < 0.5, "first seen: turn {first}");
     }
 
     fn pose() -> Pose2 {

@@ -273,7 +273,7 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
 /// allowed with `unknown_speed` 0 (a standing person that far fits the stop), and allowed
 /// again once two observations show them standing.
 #[test]
-fn someone_first_seen_is_taken_as_walking_at_the_robot() {
+fn someone_first_seen_is_counted_nearer_the_robot() {
     fn run(unknown_speed: f32, cycles_seen: i64) -> (Command, bool) {
         let mut c = *planner(true, true).config();
         c.guard.unknown_speed = unknown_speed;
