@@ -40,7 +40,7 @@
 //!
 //! Someone whose velocity is not yet known (a track with fewer than two observations: just
 //! appeared from behind someone, or back after a blind scan) reads as standing; with
-//! `unknown_speed` > 0 (default 1.5 m/s) the guard counts them twice: standing where they
+//! `unknown_speed` > 0 (off by default; 1.5 m/s a brisk walk) the guard counts them twice: standing where they
 //! were seen, and standing where walking straight at the footprint centre at that speed
 //! would bring them by the time their next observation gives their velocity (one
 //! reaction time plus the observation's age, plus the time unseen for a track seen once
@@ -136,8 +136,9 @@ pub struct GuardConfig {
     pub sensor_offset: f32,
     /// Speed assumed of someone whose velocity is not yet known (a track with fewer than two
     /// observations: first seen this cycle, or seen once and then lost), walking straight at
-    /// the footprint centre (up to its edge) until their next observation, m/s (default 1.5,
-    /// a brisk walk; 0 = taken as standing). See [`unknown_copy`].
+    /// the footprint centre (up to its edge) until their next observation, m/s (default 0 =
+    /// taken as standing; 1.5 is a brisk walk: measured and off, docs/benchmark.md). See
+    /// [`unknown_copy`].
     pub unknown_speed: f32,
 }
 
@@ -157,7 +158,7 @@ impl Default for GuardConfig {
             half_width: 0.29,
             blind_radius: 0.3,
             sensor_offset: 0.0,
-            unknown_speed: 1.5,
+            unknown_speed: 0.0,
         }
     }
 }

@@ -266,7 +266,7 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
 }
 
 /// Someone first seen this cycle has no velocity yet; with `guard.unknown_speed` 1.5 m/s
-/// (the default) the guard also counts them where walking straight at the robot would bring
+/// (off by default) the guard also counts them where walking straight at the robot would bring
 /// them by their next observation (0.3 m nearer), not only standing where seen. MPPI (blind
 /// to pedestrians) backs away from the target walking toward the robot; a person appears
 /// 0.34 m behind the rear edge: reversing toward them is refused in the cycle they appear,
