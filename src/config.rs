@@ -832,13 +832,7 @@ impl PlannerConfig {
             });
         }
         non_negative("planner.mppi.w_map", m.w_map)?;
-        non_negative("planner.mppi.keepout_decay_s", m.keepout_decay_s)?;
-        if m.keepout_decay_s > 100.0 {
-            return Err(ConfigError {
-                field: "planner.mppi.keepout_decay_s",
-                problem: Problem::OutOfRange,
-            });
-        }
+        non_negative_upto("planner.mppi.keepout_decay_s", m.keepout_decay_s, 100.0)?;
 
         let l = &self.limits;
         finite("planner.limits.v_min", l.v_min)?;
