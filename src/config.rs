@@ -427,6 +427,16 @@ pub struct MppiConfig {
     /// people standing still, whose prediction is no guess (docs/benchmark.md). The static
     /// map's keep-out does not decay.
     pub keepout_decay_s: f32,
+    /// Rollouts of the `samples` drawn around a fresh seed each cycle, the restart group
+    /// (`model::pursuit_seed`: straight toward the goals, people ignored), at most half of
+    /// them; the others are drawn around the warm start. Not in the paper (0 = its MPPI):
+    /// a warm start alone keeps the side it once chose round a person, so noisy early
+    /// predictions of someone coming toward the robot could send it the long way round
+    /// (docs/benchmark.md).
+    pub restart_samples: usize,
+    /// The restart group's result replaces the warm start's when its optimal rollout costs
+    /// at least this fraction less ([`crate::mppi::restart_wins`]), in [0, 1].
+    pub restart_margin: f32,
     /// Seed of the deterministic noise generator.
     pub seed: u64,
     /// Enable switches of the stage costs, MPPI's critics ([`crate::critic::MppiCritic`];
@@ -456,6 +466,8 @@ impl Default for MppiConfig {
             map_clearance: 0.5,
             w_map: 1000.0,
             keepout_decay_s: 0.0,
+            restart_samples: 0,
+            restart_margin: 0.5,
             seed: 0x5eed_ada9,
             critics: MppiCritics::ALL_ON,
         }
@@ -687,6 +699,7 @@ impl PlannerConfig {
         c.mppi.target_clearance = 0.8;
         c.mppi.w_target = 4.0;
         c.mppi.keepout_decay_s = 0.0;
+        c.mppi.restart_samples = 0;
         c.limits.v_min = 0.0;
         c.guard.enabled = false;
         // The reference keeps every track ever seen and predicts it from its last
@@ -833,6 +846,13 @@ impl PlannerConfig {
         }
         non_negative("planner.mppi.w_map", m.w_map)?;
         non_negative_upto("planner.mppi.keepout_decay_s", m.keepout_decay_s, 100.0)?;
+        within(
+            "planner.mppi.restart_samples",
+            m.restart_samples,
+            0,
+            m.samples / 2,
+        )?;
+        within("planner.mppi.restart_margin", m.restart_margin, 0.0, 1.0)?;
 
         let l = &self.limits;
         finite("planner.limits.v_min", l.v_min)?;
@@ -1015,6 +1035,16 @@ mod tests {
                 "planner.mppi.keepout_decay_s"
             );
         }
+        for bad in [f32::NAN, -0.1, 1.1] {
+            assert_eq!(
+                err(|c| c.mppi.restart_margin = bad).field,
+                "planner.mppi.restart_margin"
+            );
+        }
+        assert_eq!(
+            err(|c| c.mppi.restart_samples = c.mppi.samples / 2 + 1).field,
+            "planner.mppi.restart_samples"
+        );
         assert_eq!(
             err(|c| c.mppi.map_clearance = f32::NAN).field,
             "planner.mppi.map_clearance"

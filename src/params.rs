@@ -250,6 +250,10 @@ pub const PARAMS: &[Param] = &[
         "weight of the map keep-out w_map·max(0, r² − d²) per step"),
     p("planner.mppi.keepout_decay_s", "s", "ref. 0", incl(0.0, 100.0),
         "time constant of the people's keep-out weights along the horizon: step k weighs exp(−k·dt/τ) (0 = no decay, as the paper)"),
+    p("planner.mppi.restart_samples", "", "—", Rule("[0, planner.mppi.samples / 2]"),
+        "rollouts drawn each cycle around a fresh goal-pursuit seed instead of the warm start (0 = off, as the paper)"),
+    p("planner.mppi.restart_margin", "", "—", incl(0.0, 1.0),
+        "the restart group's plan replaces the warm start's when it costs this fraction less"),
     p("planner.mppi.seed", "", "—", Any, "seed of the noise generator (same inputs and seed: bit-identical output)"),
     // [planner.limits]
     p("planner.limits.v_min", "m/s", "ref. 0", Between(Incl(-10.0), Incl(0.0)),

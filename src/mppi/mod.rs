@@ -55,6 +55,33 @@ pub struct MppiStats {
     pub map_cells: u32,
     /// Steps at which the map keep-out was evaluated (the others were pruned exactly).
     pub map_steps: u32,
+    /// The result came from the restart's group (`mppi.restart_samples`), not the warm
+    /// start's.
+    pub restarted: bool,
+}
+
+/// The restart's optimal rollout replaces the warm start's when, given each as (total
+/// cost, keep-out cost), it costs at least the fraction `margin` less in total,
+/// `restart < warm·(1 − margin)` (a margin keeps the plan from flipping between two nearly
+/// equal ways round), and comes no closer to people or obstacles: its keep-out cost is not
+/// higher. The restart can only shorten the way, never trade clearance for it. Not in the
+/// paper.
+pub fn restart_wins(restart: (f32, f32), warm: (f32, f32), margin: f32) -> bool {
+    restart.0 < warm.0 * (1.0 - margin) && restart.1 <= warm.1
+}
+
+/// The keep-out part of an optimal rollout's per-critic costs: encroachment, the target's
+/// clearance, collision and the map.
+fn keepout_cost(critics: &[f32; MppiCritic::COUNT]) -> f32 {
+    [
+        MppiCritic::Encroachment,
+        MppiCritic::TargetClearance,
+        MppiCritic::Collision,
+        MppiCritic::Map,
+    ]
+    .iter()
+    .map(|c| critics[c.index()])
+    .sum()
 }
 
 impl MppiStats {
@@ -76,6 +103,7 @@ impl MppiStats {
         effective_samples: 0.0,
         map_cells: 0,
         map_steps: 0,
+        restarted: false,
     };
 }
 
@@ -227,21 +255,45 @@ impl Mppi {
             let n = noise::BANK_LEN as u32 - MAX_SAMPLES as u32;
             *o = (self.rng.below(n) as usize, self.rng.below(n) as usize);
         }
-        let mut params = kernel::Params::from_config(cfg, k, steps);
+        // The warm start's group, and (`mppi.restart_samples`, not in the paper) a second
+        // group around a fresh goal-pursuit seed: alone, the warm start keeps the side it
+        // once chose around a person even when the other side has become much cheaper.
+        let restart = cfg
+            .mppi
+            .restart_samples
+            .min(k.saturating_sub(kernel::LANES));
+        let mut params = kernel::Params::from_config(cfg, k - restart, steps);
         params.current = (self.current.v, self.current.omega);
-        // The acceleration bound is a compile-time switch of the kernel (saves registers).
-        let (pruned, map_steps, min_cost, ess) = if params.bounded_accel() {
-            self.iterate::<true>(&params, start, goals, keepouts, &offsets)
-        } else {
-            self.iterate::<false>(&params, start, goals, keepouts, &offsets)
-        };
-        for t in 0..steps {
-            self.u_v[t] = crate::math::clamp_finite(self.u_v[t], l.v_min, l.v_max);
-            self.u_w[t] = crate::math::clamp_finite(self.u_w[t], l.omega_min, l.omega_max);
+        let (pruned, map_steps, min_cost, ess) =
+            self.iterate(&params, start, goals, keepouts, &offsets);
+        self.clamp_nominal(steps, l);
+        let (mut optimal_cost, mut optimal_critics) =
+            self.rollout_optimal(&params, start, goals, keepouts);
+        let mut samples = params.samples();
+        let mut restarted = false;
+        if restart > 0 {
+            let warm = (self.u_v, self.u_w);
+            let current = self.current;
+            model::pursuit_seed(cfg, start, goals, current, &mut self.u_v, &mut self.u_w);
+            let mut pr = kernel::Params::from_config(cfg, restart, steps);
+            pr.current = params.current;
+            samples += pr.samples();
+            let _ = self.iterate(&pr, start, goals, keepouts, &offsets);
+            self.clamp_nominal(steps, l);
+            let (cost, critics) = self.rollout_optimal(&pr, start, goals, keepouts);
+            if restart_wins(
+                (cost, keepout_cost(&critics)),
+                (optimal_cost, keepout_cost(&optimal_critics)),
+                cfg.mppi.restart_margin,
+            ) {
+                (optimal_cost, optimal_critics, restarted) = (cost, critics, true);
+            } else {
+                (self.u_v, self.u_w) = warm;
+                let _ = self.rollout_optimal(&params, start, goals, keepouts);
+            }
         }
-        let (optimal_cost, optimal_critics) = self.rollout_optimal(&params, start, goals, keepouts);
         self.stats = MppiStats {
-            samples: params.samples() as u32,
+            samples: samples as u32,
             steps: steps as u32,
             keepouts: keepouts.len() as u32,
             keepout_steps: pruned,
@@ -251,15 +303,41 @@ impl Mppi {
             effective_samples: ess,
             map_cells: self.map.occupied(),
             map_steps,
+            restarted,
         };
         let cmd = Command::new(self.u_v[0], self.u_w[0]);
         self.current = cmd;
         cmd
     }
 
-    /// Rollout, softmax and update of one solve; returns (pairs evaluated, map steps
-    /// evaluated, min S, ESS).
-    fn iterate<const ACCEL: bool>(
+    /// Clamps the nominal sequence to the velocity limits (non-finite values to 0).
+    fn clamp_nominal(&mut self, steps: usize, l: &crate::config::Limits) {
+        for t in 0..steps {
+            self.u_v[t] = crate::math::clamp_finite(self.u_v[t], l.v_min, l.v_max);
+            self.u_w[t] = crate::math::clamp_finite(self.u_w[t], l.omega_min, l.omega_max);
+        }
+    }
+
+    /// Rollout, softmax and update of one group of samples around the nominal sequence;
+    /// returns (pairs evaluated, map steps evaluated, min S, ESS).
+    fn iterate(
+        &mut self,
+        params: &kernel::Params,
+        start: Pose2,
+        goals: &[Vec2; MAX_HORIZON],
+        keepouts: &[KeepOut<'_>],
+        offsets: &[(usize, usize); MAX_HORIZON],
+    ) -> (u32, u32, f32, f32) {
+        // The acceleration bound is a compile-time switch of the kernel (saves registers).
+        if params.bounded_accel() {
+            self.iterate_kernel::<true>(params, start, goals, keepouts, offsets)
+        } else {
+            self.iterate_kernel::<false>(params, start, goals, keepouts, offsets)
+        }
+    }
+
+    /// [`Self::iterate`] with the acceleration bound fixed at compile time.
+    fn iterate_kernel<const ACCEL: bool>(
         &mut self,
         params: &kernel::Params,
         start: Pose2,
@@ -320,5 +398,86 @@ impl Mppi {
         }
         parts[MppiCritic::Map.index()] = map_cost;
         (cost + map_cost, parts)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A person walks head-on toward the robot, 0.45 m to the left of its goal line; the
+    /// warm start has already chosen to pass on the left (a wide detour). Returns the robot's
+    /// lateral offset when it meets the person, and how many solves adopted the restart.
+    fn head_on(restart: usize, th0: f32, x0: f32) -> (f32, u32) {
+        let mut cfg = PlannerConfig::default();
+        cfg.mppi.samples = 128;
+        cfg.mppi.restart_samples = restart;
+        cfg.mppi.restart_margin = 0.5;
+        let mut m = Mppi::new(7);
+        for t in 0..MAX_HORIZON {
+            m.u_v[t] = 0.7;
+            m.u_w[t] = if t < 8 {
+                0.7
+            } else if t < 16 {
+                -0.7
+            } else {
+                0.0
+            };
+        }
+        m.warm = true;
+        m.current = Command::new(0.7, 0.7);
+        let mut pose = Pose2::new(0.0, 0.0, th0);
+        let mut y_meet = f32::NAN;
+        let mut restarts = 0;
+        for i in 0..40 {
+            let mut goals = [Vec2::new(0.0, 0.0); MAX_HORIZON];
+            for (k, g) in goals.iter_mut().enumerate() {
+                *g = Vec2::new(0.07 * (i + k + 1) as f32, 0.0);
+            }
+            let mut path = [Vec2::new(0.0, 0.0); MAX_HORIZON + 1];
+            for (k, p) in path.iter_mut().enumerate() {
+                *p = Vec2::new(x0 - 0.1 * (i + k) as f32, 0.45);
+            }
+            let kos = [
+                KeepOut {
+                    path: &path,
+                    radius: cfg.mppi.d_safe,
+                    weight: cfg.mppi.w_enc,
+                    critic: MppiCritic::Encroachment,
+                },
+                KeepOut {
+                    path: &path,
+                    radius: cfg.mppi.collision_radius,
+                    weight: cfg.mppi.w_collision,
+                    critic: MppiCritic::Collision,
+                },
+            ];
+            let c = m.solve(&cfg, pose, &goals, &kos);
+            restarts += u32::from(m.stats().restarted);
+            pose.x += c.v * libm::cosf(pose.theta) * 0.1;
+            pose.y += c.v * libm::sinf(pose.theta) * 0.1;
+            pose.theta += c.omega * 0.1;
+            if y_meet.is_nan() && pose.x >= path[0].x {
+                y_meet = pose.y;
+            }
+        }
+        (y_meet, restarts)
+    }
+
+    #[test]
+    fn a_restart_leaves_a_detour_the_warm_start_chose() {
+        let (warm, _) = head_on(0, 0.6, 4.0);
+        let (restarted, n) = head_on(32, 0.6, 4.0);
+        println!("lateral offset at the meeting: warm start only {warm:.2} m, with restart {restarted:.2} m ({n} adopted)");
+        // Alone, the warm start keeps the wide detour on the person's far side; the
+        // restart's group finds the short way round on the near side and takes over.
+        assert!(warm > 0.45 + 0.8, "{warm}");
+        assert!(restarted < 0.45 - 0.8, "{restarted}");
+        assert!(n >= 1);
+        // Facing the person squarely, both keep the near side and the restart is not
+        // needed.
+        let (a, _) = head_on(0, 0.0, 4.0);
+        let (b, _) = head_on(32, 0.0, 4.0);
+        assert!(a < -0.3 && b < -0.3, "{a} {b}");
     }
 }

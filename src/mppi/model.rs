@@ -65,6 +65,58 @@ pub fn control_cost(gamma: f32, u: (f32, f32), eps: (f32, f32), inv_var: (f32, f
     gamma * (u.0 * eps.0 * inv_var.0 + u.1 * eps.1 * inv_var.1)
 }
 
+/// The seed of MPPI's restart group (not in the paper): a control sequence that drives the
+/// model toward each goal g_k in turn, people ignored, from `start` and the velocity
+/// `current`. Per step: ω = 2·e turns toward g_k (heading error e), v = |g_k − p|·cos e / dt
+/// covers the distance to it in one step when facing it; both within the acceleration bound
+/// (when set) and the velocity limits. Over `cfg.horizon` steps; non-finite inputs give 0.
+pub fn pursuit_seed(
+    cfg: &crate::config::PlannerConfig,
+    start: crate::types::Pose2,
+    goals: &[crate::types::Vec2; crate::capacity::MAX_HORIZON],
+    current: crate::types::Command,
+    u_v: &mut [f32; crate::capacity::MAX_HORIZON],
+    u_w: &mut [f32; crate::capacity::MAX_HORIZON],
+) {
+    let l = &cfg.limits;
+    let dt = cfg.dt();
+    let (dv, dw) = (
+        if l.accel_v > 0.0 {
+            l.accel_v * dt
+        } else {
+            f32::INFINITY
+        },
+        if l.accel_omega > 0.0 {
+            l.accel_omega * dt
+        } else {
+            f32::INFINITY
+        },
+    );
+    let (mut x, mut y, mut th) = (start.x, start.y, start.theta);
+    let (mut pv, mut pw) = (current.v, current.omega);
+    for t in 0..cfg.horizon.min(crate::capacity::MAX_HORIZON) {
+        let g = goals[t];
+        let (ex, ey) = (g.x - x, g.y - y);
+        let e = crate::math::wrap_angle(libm::atan2f(ey, ex) - th);
+        let d = libm::sqrtf(ex * ex + ey * ey);
+        let w = (2.0 * e)
+            .clamp(pw - dw, pw + dw)
+            .clamp(l.omega_min, l.omega_max);
+        let v = (d * libm::cosf(e) / dt)
+            .clamp(pv - dv, pv + dv)
+            .clamp(l.v_min, l.v_max);
+        let v = if v.is_finite() { v } else { 0.0 };
+        let w = if w.is_finite() { w } else { 0.0 };
+        u_v[t] = v;
+        u_w[t] = w;
+        x += v * libm::cosf(th) * dt;
+        y += v * libm::sinf(th) * dt;
+        th = crate::math::wrap_angle(th + w * dt);
+        pv = v;
+        pw = w;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -81,6 +133,60 @@ mod tests {
         for off in [0.0, -1.0, f32::NAN, f32::INFINITY] {
             assert_eq!(keepout_decay_ratio(0.1, off), 1.0, "{off}");
         }
+    }
+
+    /// Goals straight ahead 0.1 m apart: no turn, 1 m/s (0.1 m per 0.1 s step). A goal to
+    /// the left: a left turn at 2·e. Far goals: v at its limit; an acceleration bound limits
+    /// the first step's change from the current velocity.
+    #[test]
+    fn pursuit_seed_hand_values() {
+        let mut cfg = crate::config::PlannerConfig::default();
+        let mut goals = [crate::types::Vec2::new(0.0, 0.0); crate::capacity::MAX_HORIZON];
+        for (k, g) in goals.iter_mut().enumerate() {
+            *g = crate::types::Vec2::new(0.1 * (k + 1) as f32, 0.0);
+        }
+        let (mut v, mut w) = (
+            [9.0; crate::capacity::MAX_HORIZON],
+            [9.0; crate::capacity::MAX_HORIZON],
+        );
+        let start = crate::types::Pose2::new(0.0, 0.0, 0.0);
+        let now = crate::types::Command::new(1.0, 0.0);
+        pursuit_seed(&cfg, start, &goals, now, &mut v, &mut w);
+        for t in 0..cfg.horizon {
+            assert!(
+                (v[t] - 1.0).abs() < 1e-4 && w[t].abs() < 1e-4,
+                "{t}: {} {}",
+                v[t],
+                w[t]
+            );
+        }
+        assert_eq!(v[cfg.horizon], 9.0, "beyond the horizon untouched");
+        goals[0] = crate::types::Vec2::new(0.1, 0.1);
+        pursuit_seed(&cfg, start, &goals, now, &mut v, &mut w);
+        assert!(
+            (w[0] - 2.0 * core::f32::consts::FRAC_PI_4).abs() < 1e-4,
+            "{}",
+            w[0]
+        );
+        // |g − p|·cos e / dt = √0.02 · cos(π/4) / 0.1 = 1 m/s
+        assert!((v[0] - 1.0).abs() < 1e-4, "{}", v[0]);
+        for g in goals.iter_mut() {
+            *g = crate::types::Vec2::new(50.0, 0.0);
+        }
+        pursuit_seed(&cfg, start, &goals, now, &mut v, &mut w);
+        assert_eq!(v[0], cfg.limits.v_max);
+        cfg.limits.accel_v = 1.0;
+        pursuit_seed(&cfg, start, &goals, now, &mut v, &mut w);
+        assert!(
+            (v[0] - 1.1).abs() < 1e-5 && (v[1] - 1.2).abs() < 1e-5,
+            "{} {}",
+            v[0],
+            v[1]
+        );
+        // Nothing finite to aim at: zeros, not NaN.
+        goals[0] = crate::types::Vec2::new(f32::NAN, 0.0);
+        pursuit_seed(&cfg, start, &goals, now, &mut v, &mut w);
+        assert_eq!((v[0], w[0]), (0.0, 0.0));
     }
 
     #[test]
