@@ -429,7 +429,8 @@ pub struct MppiConfig {
     pub keepout_decay_s: f32,
     /// Rollouts of the `samples` drawn around a fresh seed each cycle, the restart group
     /// (`model::pursuit_seed`: straight toward the goals, people ignored), at most half of
-    /// them; the others are drawn around the warm start. Not in the paper (0 = its MPPI):
+    /// `samples` (more are not used; ≤ `MAX_SAMPLES / 2`); the others are drawn around the
+    /// warm start. Not in the paper (0 = its MPPI):
     /// a warm start alone keeps the side it once chose round a person, so noisy early
     /// predictions of someone coming toward the robot could send it the long way round
     /// (docs/benchmark.md).
@@ -466,8 +467,8 @@ impl Default for MppiConfig {
             map_clearance: 0.5,
             w_map: 1000.0,
             keepout_decay_s: 0.0,
-            restart_samples: 0,
-            restart_margin: 0.5,
+            restart_samples: 16,
+            restart_margin: 0.7,
             seed: 0x5eed_ada9,
             critics: MppiCritics::ALL_ON,
         }
@@ -850,7 +851,7 @@ impl PlannerConfig {
             "planner.mppi.restart_samples",
             m.restart_samples,
             0,
-            m.samples / 2,
+            MAX_SAMPLES / 2,
         )?;
         within("planner.mppi.restart_margin", m.restart_margin, 0.0, 1.0)?;
 
@@ -1042,7 +1043,7 @@ mod tests {
             );
         }
         assert_eq!(
-            err(|c| c.mppi.restart_samples = c.mppi.samples / 2 + 1).field,
+            err(|c| c.mppi.restart_samples = MAX_SAMPLES / 2 + 1).field,
             "planner.mppi.restart_samples"
         );
         assert_eq!(
