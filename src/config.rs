@@ -428,9 +428,9 @@ pub struct MppiConfig {
     /// map's keep-out does not decay.
     pub keepout_decay_s: f32,
     /// Rollouts of the `samples` drawn around a fresh seed each cycle, the restart group
-    /// (`model::pursuit_seed`: straight toward the goals, people ignored), at most half of
-    /// `samples` (more are not used; ≤ `MAX_SAMPLES / 2`); the others are drawn around the
-    /// warm start. Not in the paper (0 = its MPPI):
+    /// (`model::pursuit_seed`: straight toward the goals, people ignored), in whole chunks of
+    /// 8 samples (rounded up), at most half of `samples`' chunks (more are not used; ≤
+    /// `MAX_SAMPLES / 2`); the others are drawn around the warm start. Not in the paper (0 = its MPPI):
     /// a warm start alone keeps the side it once chose round a person, so noisy early
     /// predictions of someone coming toward the robot could send it the long way round
     /// (docs/benchmark.md).

@@ -148,10 +148,11 @@ fn run(name: &str, seed: u64, timing: u64, seconds: f64) -> Run {
 }
 
 /// The HIL case's criteria (`hil/src/cases/follow.rs`), over the same 16 s, for every
-/// scenario under 12 timing perturbations each. Before MPPI's restart group
-/// (`mppi.restart_samples`) crowd#13 failed 8 of 24 (the robot went the long way round an
-/// oncoming person whose first, noisy velocity estimate pointed at its path, and fell
-/// ~2 m behind: in range 0.71–0.84, farthest 3.6–3.8 m), as the VM did now and then.
+/// scenario under 12 timing perturbations each. Without MPPI's restart group
+/// (`mppi.restart_samples = 0`) crowd#13 fails 3 of these 12 (8 of 24 perturbations when
+/// it was found: the robot went the long way round an oncoming person whose first, noisy
+/// velocity estimate pointed at its path, and fell ~2 m behind: in range 0.71–0.84,
+/// farthest 3.6–3.8 m), as the VM did now and then.
 #[test]
 fn the_hil_follow_scenarios_pass_under_timing_jitter() {
     let mut fails = Vec::new();
@@ -177,7 +178,8 @@ fn the_hil_follow_scenarios_pass_under_timing_jitter() {
     assert!(fails.is_empty(), "{fails:#?}");
 }
 
-/// Without jitter the loop is exactly repeatable: two runs agree to the bit.
+/// The loop is exactly repeatable under a timing perturbation: two runs of the same one
+/// agree to the bit (within this process), and the perturbation does overrun plans.
 #[test]
 fn the_follow_loop_is_deterministic() {
     let a = run("crowd", 13, 3, 6.0);

@@ -41,7 +41,7 @@ pub struct MppiStats {
     pub keepouts: u32,
     /// (keep-out, step) pairs evaluated after pruning the unreachable ones.
     pub keepout_steps: u32,
-    /// Lowest sample cost.
+    /// Lowest sample cost (of the group whose plan was kept, see [`Self::restarted`]).
     pub min_cost: f32,
     /// Cost of the optimal (updated nominal) rollout: its stage costs without the MPPI
     /// control-cost term.
@@ -49,7 +49,7 @@ pub struct MppiStats {
     /// That cost per critic, [`MppiCritic::ALL`]'s order (each accumulated over the steps
     /// on its own; their sum equals [`Self::optimal_cost`] up to rounding).
     pub optimal_critics: [f32; MppiCritic::COUNT],
-    /// Effective sample size 1/Σw² of the softmax weights.
+    /// Effective sample size 1/Σw² of the softmax weights (of the group kept).
     pub effective_samples: f32,
     /// Occupied map cells in the rollouts' map keep-out (all of the map's; 0 = no map term).
     pub map_cells: u32,
@@ -229,7 +229,12 @@ impl Mppi {
 
     /// One MPPI iteration from `start` toward `goals[k − 1]` = g_k (k = 1..N), keeping clear of
     /// `keepouts`: shift U (warm start), roll out K perturbed sequences, weight them by
-    /// softmax of −(S − min S)/λ, update U, and return the clamped U₀.
+    /// softmax of −(S − min S)/λ, update U, and return the clamped U₀. With
+    /// `mppi.restart_samples` > 0 (not in the paper) that many of the K (whole 8-sample
+    /// chunks, at most half) are a second group, rolled out, weighted and updated on their
+    /// own around [`model::pursuit_seed`]; its updated sequence replaces U when
+    /// [`restart_wins`] (then [`Mppi::stats`]' costs and ESS are that group's; its work
+    /// counters count both groups).
     pub fn solve(
         &mut self,
         cfg: &PlannerConfig,
@@ -258,27 +263,33 @@ impl Mppi {
         // The warm start's group, and (`mppi.restart_samples`, not in the paper) a second
         // group around a fresh goal-pursuit seed: alone, the warm start keeps the side it
         // once chose around a person even when the other side has become much cheaper.
-        let restart = cfg
+        // The K samples' chunks are split between the two; the restart gets at most half.
+        let chunks = k.div_ceil(kernel::LANES);
+        let restart_chunks = cfg
             .mppi
             .restart_samples
-            .min(k.saturating_sub(kernel::LANES));
-        let mut params = kernel::Params::from_config(cfg, k - restart, steps);
+            .div_ceil(kernel::LANES)
+            .min(chunks / 2);
+        let mut params =
+            kernel::Params::from_config(cfg, (chunks - restart_chunks) * kernel::LANES, steps);
         params.current = (self.current.v, self.current.omega);
-        let (pruned, map_steps, min_cost, ess) =
+        let (mut pruned, mut map_steps, mut min_cost, mut ess) =
             self.iterate(&params, start, goals, keepouts, &offsets);
         self.clamp_nominal(steps, l);
         let (mut optimal_cost, mut optimal_critics) =
             self.rollout_optimal(&params, start, goals, keepouts);
         let mut samples = params.samples();
         let mut restarted = false;
-        if restart > 0 {
-            let warm = (self.u_v, self.u_w);
+        if restart_chunks > 0 {
+            let (warm_v, warm_w, warm_optimal) = (self.u_v, self.u_w, self.optimal);
             let current = self.current;
             model::pursuit_seed(cfg, start, goals, current, &mut self.u_v, &mut self.u_w);
-            let mut pr = kernel::Params::from_config(cfg, restart, steps);
+            let mut pr = kernel::Params::from_config(cfg, restart_chunks * kernel::LANES, steps);
             pr.current = params.current;
             samples += pr.samples();
-            let _ = self.iterate(&pr, start, goals, keepouts, &offsets);
+            let (p, m, min, e) = self.iterate(&pr, start, goals, keepouts, &offsets);
+            pruned += p;
+            map_steps += m;
             self.clamp_nominal(steps, l);
             let (cost, critics) = self.rollout_optimal(&pr, start, goals, keepouts);
             if restart_wins(
@@ -287,9 +298,9 @@ impl Mppi {
                 cfg.mppi.restart_margin,
             ) {
                 (optimal_cost, optimal_critics, restarted) = (cost, critics, true);
+                (min_cost, ess) = (min, e);
             } else {
-                (self.u_v, self.u_w) = warm;
-                let _ = self.rollout_optimal(&params, start, goals, keepouts);
+                (self.u_v, self.u_w, self.optimal) = (warm_v, warm_w, warm_optimal);
             }
         }
         self.stats = MppiStats {
@@ -405,15 +416,42 @@ impl Mppi {
 mod tests {
     use super::*;
 
-    /// A person walks head-on toward the robot, 0.45 m to the left of its goal line; the
-    /// warm start has already chosen to pass on the left (a wide detour). Returns the robot's
-    /// lateral offset when it meets the person, and how many solves adopted the restart.
-    fn head_on(restart: usize, th0: f32, x0: f32) -> (f32, u32) {
-        let mut cfg = PlannerConfig::default();
-        cfg.mppi.samples = 128;
-        cfg.mppi.restart_samples = restart;
-        cfg.mppi.restart_margin = 0.5;
-        let mut m = Mppi::new(7);
+    /// Cycle `i` of a scene: goals along y = 0 at 0.7 m/s, and the path of a person walking
+    /// head-on at 1 m/s, 0.45 m to the left of that line, from x = `x0` at cycle 0.
+    fn scene(i: usize, x0: f32) -> ([Vec2; MAX_HORIZON], [Vec2; MAX_HORIZON + 1]) {
+        let mut goals = [Vec2::new(0.0, 0.0); MAX_HORIZON];
+        for (k, g) in goals.iter_mut().enumerate() {
+            *g = Vec2::new(0.07 * (i + k + 1) as f32, 0.0);
+        }
+        let mut path = [Vec2::new(0.0, 0.0); MAX_HORIZON + 1];
+        for (k, p) in path.iter_mut().enumerate() {
+            *p = Vec2::new(x0 - 0.1 * (i + k) as f32, 0.45);
+        }
+        (goals, path)
+    }
+
+    /// The planner's two keep-outs of that person.
+    fn keepouts<'a>(cfg: &PlannerConfig, path: &'a [Vec2; MAX_HORIZON + 1]) -> [KeepOut<'a>; 2] {
+        [
+            KeepOut {
+                path,
+                radius: cfg.mppi.d_safe,
+                weight: cfg.mppi.w_enc,
+                critic: MppiCritic::Encroachment,
+            },
+            KeepOut {
+                path,
+                radius: cfg.mppi.collision_radius,
+                weight: cfg.mppi.w_collision,
+                critic: MppiCritic::Collision,
+            },
+        ]
+    }
+
+    /// A warm start that has already chosen to pass the person on the left, a wide detour,
+    /// with the robot turned `th0` to the left.
+    fn committed_left(seed: u64) -> Mppi {
+        let mut m = Mppi::new(seed);
         for t in 0..MAX_HORIZON {
             m.u_v[t] = 0.7;
             m.u_w[t] = if t < 8 {
@@ -426,33 +464,23 @@ mod tests {
         }
         m.warm = true;
         m.current = Command::new(0.7, 0.7);
+        m
+    }
+
+    /// The head-on scene closed-loop over 40 cycles from the committed left detour. Returns
+    /// the robot's lateral offset when it meets the person and how many solves adopted the
+    /// restart.
+    fn head_on(restart: usize, th0: f32, x0: f32) -> (f32, u32) {
+        let mut cfg = PlannerConfig::default();
+        cfg.mppi.samples = 128;
+        cfg.mppi.restart_samples = restart;
+        cfg.mppi.restart_margin = 0.5;
+        let mut m = committed_left(7);
         let mut pose = Pose2::new(0.0, 0.0, th0);
-        let mut y_meet = f32::NAN;
-        let mut restarts = 0;
+        let (mut y_meet, mut restarts) = (f32::NAN, 0);
         for i in 0..40 {
-            let mut goals = [Vec2::new(0.0, 0.0); MAX_HORIZON];
-            for (k, g) in goals.iter_mut().enumerate() {
-                *g = Vec2::new(0.07 * (i + k + 1) as f32, 0.0);
-            }
-            let mut path = [Vec2::new(0.0, 0.0); MAX_HORIZON + 1];
-            for (k, p) in path.iter_mut().enumerate() {
-                *p = Vec2::new(x0 - 0.1 * (i + k) as f32, 0.45);
-            }
-            let kos = [
-                KeepOut {
-                    path: &path,
-                    radius: cfg.mppi.d_safe,
-                    weight: cfg.mppi.w_enc,
-                    critic: MppiCritic::Encroachment,
-                },
-                KeepOut {
-                    path: &path,
-                    radius: cfg.mppi.collision_radius,
-                    weight: cfg.mppi.w_collision,
-                    critic: MppiCritic::Collision,
-                },
-            ];
-            let c = m.solve(&cfg, pose, &goals, &kos);
+            let (goals, path) = scene(i, x0);
+            let c = m.solve(&cfg, pose, &goals, &keepouts(&cfg, &path));
             restarts += u32::from(m.stats().restarted);
             pose.x += c.v * libm::cosf(pose.theta) * 0.1;
             pose.y += c.v * libm::sinf(pose.theta) * 0.1;
@@ -474,10 +502,127 @@ mod tests {
         assert!(warm > 0.45 + 0.8, "{warm}");
         assert!(restarted < 0.45 - 0.8, "{restarted}");
         assert!(n >= 1);
-        // Facing the person squarely, both keep the near side and the restart is not
-        // needed.
+        // Facing the person squarely, both keep the near side.
         let (a, _) = head_on(0, 0.0, 4.0);
         let (b, _) = head_on(32, 0.0, 4.0);
         assert!(a < -0.3 && b < -0.3, "{a} {b}");
+    }
+
+    /// A restart that never wins (margin 1) leaves the warm start's group exactly as a solve
+    /// with only that group's samples: command, nominal, optimal rollout and costs bit for
+    /// bit, with and without an acceleration bound; and after every solve, adopted or not,
+    /// the optimal rollout is the returned sequence's.
+    #[test]
+    fn a_losing_restart_changes_nothing_and_the_optimal_rollout_is_the_plan() {
+        for accel in [0.0, 1.0] {
+            let mut with = PlannerConfig::default();
+            with.limits.accel_v = accel;
+            with.limits.accel_omega = 2.0 * accel;
+            with.mppi.samples = 128;
+            with.mppi.restart_samples = 16;
+            with.mppi.restart_margin = 1.0;
+            let mut without = with;
+            without.mppi.samples = 112;
+            without.mppi.restart_samples = 0;
+            let (mut a, mut b) = (committed_left(3), committed_left(3));
+            let pose = Pose2::new(0.0, 0.0, 0.6);
+            for i in 0..30 {
+                let (goals, path) = scene(i, 4.0);
+                let ca = a.solve(&with, pose, &goals, &keepouts(&with, &path));
+                let cb = b.solve(&without, pose, &goals, &keepouts(&without, &path));
+                assert_eq!(
+                    (ca.v.to_bits(), ca.omega.to_bits()),
+                    (cb.v.to_bits(), cb.omega.to_bits())
+                );
+                assert_eq!((a.u_v, a.u_w), (b.u_v, b.u_w));
+                assert_eq!(a.optimal, b.optimal);
+                let (sa, sb) = (a.stats(), b.stats());
+                assert!(!sa.restarted);
+                assert_eq!((sa.samples, sb.samples), (128, 112));
+                assert_eq!(
+                    (sa.optimal_cost, sa.optimal_critics),
+                    (sb.optimal_cost, sb.optimal_critics)
+                );
+                assert_eq!(
+                    (sa.min_cost, sa.effective_samples),
+                    (sb.min_cost, sb.effective_samples)
+                );
+            }
+        }
+        let mut cfg = PlannerConfig::default();
+        cfg.mppi.samples = 128;
+        cfg.mppi.restart_samples = 32;
+        cfg.mppi.restart_margin = 0.5;
+        let mut m = committed_left(7);
+        let mut pose = Pose2::new(0.0, 0.0, 0.6);
+        let mut adopted = 0;
+        for i in 0..30 {
+            let (goals, path) = scene(i, 4.0);
+            let c = m.solve(&cfg, pose, &goals, &keepouts(&cfg, &path));
+            adopted += u32::from(m.stats().restarted);
+            let mut q = pose;
+            for t in 0..cfg.horizon {
+                q.x += m.u_v[t] * libm::cosf(q.theta) * 0.1;
+                q.y += m.u_v[t] * libm::sinf(q.theta) * 0.1;
+                q.theta = crate::math::wrap_angle(q.theta + m.u_w[t] * 0.1);
+                assert_eq!(m.optimal()[t + 1], q, "cycle {i} step {t}");
+            }
+            pose.x += c.v * libm::cosf(pose.theta) * 0.1;
+            pose.y += c.v * libm::sinf(pose.theta) * 0.1;
+            pose.theta += c.omega * 0.1;
+        }
+        assert!(adopted >= 1, "the restart was never adopted");
+    }
+
+    /// Hand values of the adoption rule: the total at least `margin` lower, the keep-out
+    /// cost not higher; NaN never wins.
+    #[test]
+    fn restart_wins_hand_values() {
+        assert!(restart_wins((2.9, 0.0), (10.0, 0.0), 0.7));
+        assert!(!restart_wins((3.0, 0.0), (10.0, 0.0), 0.7));
+        assert!(
+            !restart_wins((1.0, 0.5), (10.0, 0.4), 0.7),
+            "comes closer to someone"
+        );
+        assert!(restart_wins((1.0, 0.4), (10.0, 0.4), 0.7));
+        assert!(restart_wins((9.9, 0.0), (10.0, 0.0), 0.0));
+        assert!(
+            !restart_wins((0.0, 0.0), (10.0, 0.0), 1.0),
+            "margin 1: never"
+        );
+        assert!(!restart_wins((f32::NAN, 0.0), (10.0, 0.0), 0.5));
+        assert!(!restart_wins((1.0, f32::NAN), (10.0, 0.0), 0.5));
+    }
+
+    /// The restart group takes whole chunks, at most half of them; samples ≤ 8 leave no
+    /// room for it.
+    #[test]
+    fn the_restart_group_takes_whole_chunks_up_to_half() {
+        let (goals, path) = scene(0, 4.0);
+        for (samples, restart, total) in [
+            (1, 16, 8),
+            (16, 16, 16),
+            (100, 1, 104),
+            (500, 16, 504),
+            (2048, 5, 2048),
+            (2048, 2048, 2048),
+        ] {
+            let mut cfg = PlannerConfig::default();
+            cfg.mppi.samples = samples;
+            cfg.mppi.restart_samples = restart;
+            let mut m = Mppi::new(1);
+            let c = m.solve(
+                &cfg,
+                Pose2::new(0.0, 0.0, 0.0),
+                &goals,
+                &keepouts(&cfg, &path),
+            );
+            assert!(c.v.is_finite() && c.omega.is_finite());
+            assert_eq!(
+                m.stats().samples,
+                total,
+                "samples {samples} restart {restart}"
+            );
+        }
     }
 }

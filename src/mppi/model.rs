@@ -69,7 +69,9 @@ pub fn control_cost(gamma: f32, u: (f32, f32), eps: (f32, f32), inv_var: (f32, f
 /// model toward each goal g_k in turn, people ignored, from `start` and the velocity
 /// `current`. Per step: ω = 2·e turns toward g_k (heading error e), v = |g_k − p|·cos e / dt
 /// covers the distance to it in one step when facing it; both within the acceleration bound
-/// (when set) and the velocity limits. Over `cfg.horizon` steps; non-finite inputs give 0.
+/// (when set) and the velocity limits. Over `cfg.horizon` steps. A step whose v or ω is NaN
+/// (a NaN goal or pose) gets the value nearest 0 that the bounds allow; an infinitely far
+/// goal gets the limit. Never panics.
 pub fn pursuit_seed(
     cfg: &crate::config::PlannerConfig,
     start: crate::types::Pose2,
@@ -78,20 +80,17 @@ pub fn pursuit_seed(
     u_v: &mut [f32; crate::capacity::MAX_HORIZON],
     u_w: &mut [f32; crate::capacity::MAX_HORIZON],
 ) {
+    use crate::math::clamp_finite;
     let l = &cfg.limits;
     let dt = cfg.dt();
-    let (dv, dw) = (
-        if l.accel_v > 0.0 {
-            l.accel_v * dt
+    let step = |accel: f32| {
+        if accel > 0.0 {
+            accel * dt
         } else {
             f32::INFINITY
-        },
-        if l.accel_omega > 0.0 {
-            l.accel_omega * dt
-        } else {
-            f32::INFINITY
-        },
-    );
+        }
+    };
+    let (dv, dw) = (step(l.accel_v), step(l.accel_omega));
     let (mut x, mut y, mut th) = (start.x, start.y, start.theta);
     let (mut pv, mut pw) = (current.v, current.omega);
     for t in 0..cfg.horizon.min(crate::capacity::MAX_HORIZON) {
@@ -99,14 +98,10 @@ pub fn pursuit_seed(
         let (ex, ey) = (g.x - x, g.y - y);
         let e = crate::math::wrap_angle(libm::atan2f(ey, ex) - th);
         let d = libm::sqrtf(ex * ex + ey * ey);
-        let w = (2.0 * e)
-            .clamp(pw - dw, pw + dw)
-            .clamp(l.omega_min, l.omega_max);
-        let v = (d * libm::cosf(e) / dt)
-            .clamp(pv - dv, pv + dv)
-            .clamp(l.v_min, l.v_max);
-        let v = if v.is_finite() { v } else { 0.0 };
-        let w = if w.is_finite() { w } else { 0.0 };
+        let w = clamp_finite(2.0 * e, pw - dw, pw + dw);
+        let w = clamp_finite(w, l.omega_min, l.omega_max);
+        let v = clamp_finite(d * libm::cosf(e) / dt, pv - dv, pv + dv);
+        let v = clamp_finite(v, l.v_min, l.v_max);
         u_v[t] = v;
         u_w[t] = w;
         x += v * libm::cosf(th) * dt;
@@ -183,10 +178,16 @@ mod tests {
             v[0],
             v[1]
         );
-        // Nothing finite to aim at: zeros, not NaN.
+        // Nothing finite to aim at: as near zero as the bounds allow, not NaN.
         goals[0] = crate::types::Vec2::new(f32::NAN, 0.0);
         pursuit_seed(&cfg, start, &goals, now, &mut v, &mut w);
+        assert_eq!((v[0], w[0]), (0.9, 0.0));
+        cfg.limits.accel_v = 0.0;
+        pursuit_seed(&cfg, start, &goals, now, &mut v, &mut w);
         assert_eq!((v[0], w[0]), (0.0, 0.0));
+        let bad = crate::types::Pose2::new(f32::NAN, 0.0, f32::INFINITY);
+        pursuit_seed(&cfg, bad, &goals, now, &mut v, &mut w);
+        assert!(v.iter().chain(w.iter()).all(|x| x.is_finite()));
     }
 
     #[test]
