@@ -2,6 +2,8 @@
 //! a target to follow and bystanders. Pure: positions are functions of time. [`Sensor`]
 //! decides what a sensor at the robot reports of them.
 
+use adap_rpf::types::Pose2;
+use adap_rpf::wire::{TrackMsg, WireTrack};
 use follow_bench::geom::V2;
 use follow_bench::observe::{Detection, ObservationMode, Observer};
 
@@ -242,6 +244,34 @@ impl Sensor {
             &mut self.detections,
         );
         in_view
+    }
+}
+
+impl Sensor {
+    /// This tick's detections as the tracks message a perception host would send from the
+    /// robot pose `robot`: nearest first with the target (`target_id`) ahead of everyone,
+    /// so that a message full at its capacity keeps the nearest; each with the detector's
+    /// velocity when it gives one and confidence 0.95. Sorts [`Sensor::detections`].
+    pub fn message(&mut self, robot: (f64, f64, f64), target_id: u32) -> TrackMsg {
+        let mut msg = TrackMsg::new(
+            Pose2::new(robot.0 as f32, robot.1 as f32, robot.2 as f32),
+            Some(target_id),
+        );
+        let near = |d: &Detection| {
+            if d.id == target_id {
+                -1.0
+            } else {
+                (d.pos.x - robot.0).hypot(d.pos.y - robot.1)
+            }
+        };
+        self.detections.sort_by(|a, b| near(a).total_cmp(&near(b)));
+        for det in &self.detections {
+            let mut w = WireTrack::new(det.id, det.pos.x as f32, det.pos.y as f32);
+            w.velocity = det.vel.map(|v| [v.x as f32, v.y as f32]);
+            w.confidence = Some(0.95);
+            let _ = msg.tracks.push(w);
+        }
+        msg
     }
 }
 

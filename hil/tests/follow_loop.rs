@@ -10,9 +10,9 @@
 use adap_rpf::control::{Firmware, InlinePlanner, MemUdp, SimRobot};
 use adap_rpf::drive::sim::{Params, ScoutMini};
 use adap_rpf::io::config::FileConfig;
-use adap_rpf::wire::{Key, Sender, TrackMsg, WireTrack, MAX_DATAGRAM};
-use adap_rpf::{Instant, Planner, Pose2};
-use follow_bench::observe::{Detection, ObservationMode};
+use adap_rpf::wire::{Key, Sender, MAX_DATAGRAM};
+use adap_rpf::{Instant, Planner};
+use follow_bench::observe::ObservationMode;
 use hil::world::{scenario, Rng, Sensor};
 
 const WALL0: i64 = 1_800_000_000_000_000;
@@ -83,26 +83,7 @@ fn run(name: &str, seed: u64, timing: u64, seconds: f64) -> Run {
             }
             in_collision = clear < COLLISION;
             vis += u32::from(sensor.observe(&sc, t, pose));
-            let mut msg = TrackMsg::new(
-                Pose2::new(pose.0 as f32, pose.1 as f32, pose.2 as f32),
-                Some(sc.target_id),
-            );
-            let near = |d: &Detection| {
-                if d.id == sc.target_id {
-                    -1.0
-                } else {
-                    (d.pos.x - pose.0).hypot(d.pos.y - pose.1)
-                }
-            };
-            sensor
-                .detections
-                .sort_by(|a, b| near(a).total_cmp(&near(b)));
-            for det in &sensor.detections {
-                let mut w = WireTrack::new(det.id, det.pos.x as f32, det.pos.y as f32);
-                w.velocity = det.vel.map(|v| [v.x as f32, v.y as f32]);
-                w.confidence = Some(0.95);
-                let _ = msg.tracks.push(w);
-            }
+            let msg = sensor.message(pose, sc.target_id);
             let n = sender.tracks(&msg, WALL0 + now, &mut buf).unwrap();
             assert!(udp.inject(&buf[..n], src));
             ticks += 1;

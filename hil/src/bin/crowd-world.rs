@@ -314,10 +314,6 @@ fn run(a: Args) -> Result<(), String> {
             }
             Err(_) => emu_err += 1,
         }
-        let mut msg = TrackMsg::new(
-            Pose2::new(pose.0 as f32, pose.1 as f32, pose.2 as f32),
-            Some(sc.target_id),
-        );
         let mut d_target = f64::NAN;
         let mut clear = f64::INFINITY;
         for (id, (x, y), _) in people_at(t) {
@@ -331,27 +327,8 @@ fn run(a: Args) -> Result<(), String> {
             Some(r) => sensor.observe_people(&r.cast_at(t), sc.target_id, pose),
             None => sensor.observe(&sc, t, pose),
         };
-        // Nearest first (the target first), so that a message full at 32 tracks keeps the
-        // nearest.
-        let nearness = |d: &follow_bench::observe::Detection| {
-            if d.id == sc.target_id {
-                -1.0
-            } else {
-                ((d.pos.x - pose.0).powi(2) + (d.pos.y - pose.1).powi(2)).sqrt()
-            }
-        };
-        sensor
-            .detections
-            .sort_by(|a, b| nearness(a).total_cmp(&nearness(b)));
-        for det in &sensor.detections {
-            let mut w = WireTrack::new(det.id, det.pos.x as f32, det.pos.y as f32);
-            w.velocity = det.vel.map(|v| [v.x as f32, v.y as f32]);
-            w.confidence = Some(0.95);
-            let _ = msg.tracks.push(w);
-            if det.id == sc.target_id {
-                detected += 1;
-            }
-        }
+        let msg = sensor.message(pose, sc.target_id);
+        detected += msg.tracks.iter().filter(|w| w.id == sc.target_id).count() as u64;
         ticks += 1;
         if (IN_RANGE.0..=IN_RANGE.1).contains(&d_target) {
             in_range += 1;
