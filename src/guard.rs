@@ -131,6 +131,11 @@ pub struct GuardConfig {
     /// m (default 0.3, the person's radius; 0 = never): the scan is then blind, nobody
     /// beyond that person can be seen, and the guard stops the robot ([`sensor_covered`]).
     pub blind_radius: f32,
+    /// After a blind scan the robot stays stopped this much longer once the sensor is clear,
+    /// ms (default 0 = it may move at once; not in the paper): people hidden meanwhile
+    /// reappear as new tracks with no velocity, or not yet at all, and are seen again
+    /// within a few scans (`Planner`'s guard holds the zero command; measured, docs/benchmark.md).
+    pub blind_hold_ms: Millis,
     /// Where the people sensor (the lidar) is, m ahead of the pose origin along the heading
     /// (default 0: the perception host reports people from the pose origin).
     pub sensor_offset: f32,
@@ -157,6 +162,7 @@ impl Default for GuardConfig {
             half_length: 0.306,
             half_width: 0.29,
             blind_radius: 0.3,
+            blind_hold_ms: Millis::ZERO,
             sensor_offset: 0.0,
             unknown_speed: 0.0,
         }
@@ -182,6 +188,7 @@ impl GuardConfig {
         non_negative_upto("planner.guard.half_length", self.half_length, 10.0)?;
         non_negative_upto("planner.guard.half_width", self.half_width, 10.0)?;
         non_negative_upto("planner.guard.blind_radius", self.blind_radius, 10.0)?;
+        duration("planner.guard.blind_hold_ms", self.blind_hold_ms, 0, 10_000)?;
         non_negative_upto("planner.guard.unknown_speed", self.unknown_speed, 10.0)?;
         within("planner.guard.sensor_offset", self.sensor_offset, -2.0, 2.0)?;
         Ok(())

@@ -300,6 +300,8 @@ pub const PARAMS: &[Param] = &[
         "half the footprint's width (Scout Mini 0.580 m)"),
     p("planner.guard.blind_radius", "m", "—", incl(0.0, 10.0),
         "someone seen closer than this to the sensor covers it: stop while it lasts (0 = never)"),
+    p("planner.guard.blind_hold_ms", "ms", "—", incl(0.0, 10_000.0),
+        "after a blind scan stay stopped this much longer once the sensor is clear (0 = move at once)"),
     p("planner.guard.sensor_offset", "m", "—", incl(-2.0, 2.0),
         "where the people sensor is, ahead of the pose origin"),
     p("planner.guard.unknown_speed", "m/s", "—", incl(0.0, 10.0),

@@ -91,6 +91,9 @@ pub struct Diagnostics {
     /// the guard holds the robot (its command is zero, braked within the acceleration
     /// bound).
     pub sensor_covered: bool,
+    /// The sensor was blind within the last `guard.blind_hold_ms` but is clear now: the
+    /// guard still holds the robot (as for [`Self::sensor_covered`]).
+    pub blind_hold: bool,
 }
 
 impl Diagnostics {
@@ -115,6 +118,7 @@ impl Diagnostics {
             time_reversals: 0,
             guard_limit: f32::INFINITY,
             unguarded_v: 0.0,
+            blind_hold: false,
             sensor_covered: false,
         }
     }
@@ -134,6 +138,9 @@ pub struct Planner {
     last_time: Option<Instant>,
     last_target: Option<u32>,
     time_reversals: u32,
+    /// The last cycle whose scan was blind (someone over the sensor), for
+    /// `guard.blind_hold_ms`.
+    last_blind: Option<Instant>,
 }
 
 impl Planner {
@@ -154,6 +161,7 @@ impl Planner {
             last_time: None,
             last_target: None,
             time_reversals: 0,
+            last_blind: None,
         })
     }
 
@@ -207,6 +215,7 @@ impl Planner {
         self.sampler.reset();
         self.mppi.reset();
         self.last_time = None;
+        self.last_blind = None;
     }
 
     fn finish(&mut self, command: Command, status: Status) -> Output {
@@ -246,7 +255,18 @@ impl Planner {
         );
         self.diag.guard_limit = checked.limit;
         self.diag.sensor_covered = checked.sensor_covered;
-        let guarded = checked.command;
+        let now = self.diag.time;
+        if checked.sensor_covered {
+            self.last_blind = Some(now);
+        }
+        // After a blind scan, stay stopped `blind_hold_ms` longer (people hidden meanwhile
+        // are seen again, with a velocity, within a few scans).
+        let held = !checked.sensor_covered
+            && self.last_blind.is_some_and(|t| {
+                now.micros >= t.micros && now.secs_since(t) < g.blind_hold_ms.as_secs_f32()
+            });
+        self.diag.blind_hold = held;
+        let guarded = if held { Command::ZERO } else { checked.command };
         // Under an acceleration bound, brake no harder than it allows.
         let dt = self.cfg.dt();
         let v = bounded_brake(guarded.v, cmd.v, start.v, self.cfg.limits.accel_v * dt);
@@ -274,6 +294,7 @@ impl Planner {
         self.diag.guard_limit = f32::INFINITY;
         self.diag.unguarded_v = 0.0;
         self.diag.sensor_covered = false;
+        self.diag.blind_hold = false;
         if !obs.robot.is_finite() {
             self.mppi.reset();
             return self.finish(Command::ZERO, Status::InvalidInput);

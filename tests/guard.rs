@@ -229,6 +229,40 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
     }
     assert!(v[19].abs() < 1e-6, "standing while covered: {v:?}");
     assert!(v[29] > 0.1, "moves again once clear: {v:?}");
+    assert!(
+        v[20] > 0.0,
+        "no hold by default: moving the cycle the sensor clears: {v:?}"
+    );
+
+    // With `blind_hold_ms` 300 the robot stands until 300 ms after the last blind cycle
+    // (19): cycles 20 and 21 are held, 22 moves.
+    c.guard.blind_hold_ms = adap_rpf::Millis::new(300);
+    let mut p = Planner::new(c).unwrap();
+    let mut held_v = Vec::new();
+    let mut held = Vec::new();
+    for k in 0..30i64 {
+        let t = 0.1 * k as f32;
+        let mut obs = vec![PersonObs::new(1, 2.5 + t, 0.0)];
+        if (10..20).contains(&k) {
+            obs.push(PersonObs::new(2, -0.1, 0.1));
+        } else if k >= 20 {
+            obs.push(PersonObs::new(2, -1.5, 1.5));
+        }
+        let out = cycle(&mut p, k, &obs);
+        held_v.push(out.command.v);
+        held.push(p.diagnostics().blind_hold);
+    }
+    println!("v by cycle with a 300 ms hold: {held_v:.2?}");
+    assert_eq!(held_v[..20], v[..20], "identical until the sensor clears");
+    assert!(
+        held_v[20..22].iter().all(|v| v.abs() < 1e-6),
+        "held: {held_v:?}"
+    );
+    assert!(held[20..22].iter().all(|&h| h) && !held[..20].iter().any(|&h| h) && !held[22]);
+    assert!(
+        held_v[22] > 0.0 && held_v[29] > 0.1,
+        "moves after the hold: {held_v:?}"
+    );
 
     // Not observed any more: their track is extrapolated (a guess), which covers nothing.
     let mut p = planner(true, false);
