@@ -64,9 +64,9 @@
 //! Known gaps of the two rules above (from an independent review; not measured): a
 //! velocity counts as known after two observations, not when the estimator says it has
 //! one (the Kalman estimator restarting after a gate failure gives zero with more); the
-//! blind stop releases as soon as the person is `blind_radius` from the sensor, with no
-//! hysteresis, and someone hidden meanwhile is counted one walk nearer for their first
-//! cycle only; and someone pressed against the robot who hides a wide sector, but
+//! blind stop releases as soon as the person is `blind_radius` from the sensor unless
+//! `blind_hold_ms` (off by default) holds it longer, and someone hidden meanwhile is
+//! counted one walk nearer for their first cycle only; and someone pressed against the robot who hides a wide sector, but
 //! not over the sensor, does not count as blinding it.
 //!
 //! Known gaps of the turn check (measured alternatives in docs/benchmark.md): a command
