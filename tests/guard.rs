@@ -187,6 +187,29 @@ fn a_limited_turn_keeps_the_acceleration_bound() {
 /// robot while it lasts, braking within the acceleration bound, even though MPPI wants to
 /// follow the target walking away ahead; the same person 0.35 m away (beyond
 /// `guard.blind_radius`, 0.3 m) does not, nor with the rule off (`blind_radius` 0).
+/// 30 cycles following a target walking away: ten, then someone stands over the sensor
+/// for ten (behind the footprint centre, the pose origin here, so that the braking check
+/// alone would not hold a forward command), then they stand aside behind the robot on its
+/// left. Returns each cycle's speed, `sensor_covered` and `blind_hold`.
+fn covered_for_ten_cycles(c: PlannerConfig) -> (Vec<f32>, Vec<bool>, Vec<bool>) {
+    let mut p = Planner::new(c).unwrap();
+    let (mut v, mut covered, mut held) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..30i64 {
+        let t = 0.1 * k as f32;
+        let mut obs = vec![PersonObs::new(1, 2.5 + t, 0.0)];
+        if (10..20).contains(&k) {
+            obs.push(PersonObs::new(2, -0.1, 0.1));
+        } else if k >= 20 {
+            obs.push(PersonObs::new(2, -1.5, 1.5));
+        }
+        let out = cycle(&mut p, k, &obs);
+        v.push(out.command.v);
+        covered.push(p.diagnostics().sensor_covered);
+        held.push(p.diagnostics().blind_hold);
+    }
+    (v, covered, held)
+}
+
 #[test]
 fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
     let target = (1, [2.5, 0.0], [1.0, 0.0]);
@@ -198,30 +221,13 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
     // Scout Mini's acceleration bound (the deploy file's 1 m/s²), so that braking is gradual.
     let mut c = *p.config();
     c.limits.accel_v = 1.0;
-    let mut p = Planner::new(c).unwrap();
-    let mut v = Vec::new();
-    let mut covered = Vec::new();
-    for k in 0..30i64 {
-        let t = 0.1 * k as f32;
-        let mut obs = vec![PersonObs::new(1, 2.5 + t, 0.0)];
-        if (10..20).contains(&k) {
-            // Behind the footprint centre (the pose origin here), so that the braking
-            // check alone would not hold a forward command.
-            obs.push(PersonObs::new(2, -0.1, 0.1));
-        } else if k >= 20 {
-            // Stepped aside, behind the robot on its left.
-            obs.push(PersonObs::new(2, -1.5, 1.5));
-        }
-        let out = cycle(&mut p, k, &obs);
-        v.push(out.command.v);
-        covered.push(p.diagnostics().sensor_covered);
-    }
+    let (v, covered, _) = covered_for_ten_cycles(c);
     println!("v by cycle: {v:.2?}");
     assert!(v[9] > 0.3, "following before: {v:?}");
     assert!(covered[10..20].iter().all(|&c| c) && !covered[..10].iter().any(|&c| c));
     // Braking at most limits.accel_v (1 m/s², set by `planner`) per cycle, then standing
     // until the sensor is clear.
-    let step = p.config().limits.accel_v * 0.1 + 1e-4;
+    let step = c.limits.accel_v * 0.1 + 1e-4;
     assert!(step < 0.2);
     for k in 10..20 {
         assert!(v[k] <= v[k - 1] + 1e-6, "slowing at {k}: {v:?}");
@@ -237,21 +243,7 @@ fn someone_over_the_sensor_stops_the_robot_while_it_lasts() {
     // With `blind_hold_ms` 300 the robot stands until 300 ms after the last blind cycle
     // (19): cycles 20 and 21 are held, 22 moves.
     c.guard.blind_hold_ms = adap_rpf::Millis::new(300);
-    let mut p = Planner::new(c).unwrap();
-    let mut held_v = Vec::new();
-    let mut held = Vec::new();
-    for k in 0..30i64 {
-        let t = 0.1 * k as f32;
-        let mut obs = vec![PersonObs::new(1, 2.5 + t, 0.0)];
-        if (10..20).contains(&k) {
-            obs.push(PersonObs::new(2, -0.1, 0.1));
-        } else if k >= 20 {
-            obs.push(PersonObs::new(2, -1.5, 1.5));
-        }
-        let out = cycle(&mut p, k, &obs);
-        held_v.push(out.command.v);
-        held.push(p.diagnostics().blind_hold);
-    }
+    let (held_v, _, held) = covered_for_ten_cycles(c);
     println!("v by cycle with a 300 ms hold: {held_v:.2?}");
     assert_eq!(held_v[..20], v[..20], "identical until the sensor clears");
     assert!(
