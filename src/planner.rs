@@ -260,11 +260,12 @@ impl Planner {
             self.last_blind = Some(now);
         }
         // After a blind scan, stay stopped `blind_hold_ms` longer (people hidden meanwhile
-        // are seen again, with a velocity, within a few scans).
+        // are seen again, with a velocity, within a few scans). Time never runs back here:
+        // `update` resets the planner, `last_blind` included, when it does.
         let held = !checked.sensor_covered
-            && self.last_blind.is_some_and(|t| {
-                now.micros >= t.micros && now.secs_since(t) < g.blind_hold_ms.as_secs_f32()
-            });
+            && self
+                .last_blind
+                .is_some_and(|t| now.secs_since(t) < g.blind_hold_ms.as_secs_f32());
         self.diag.blind_hold = held;
         let guarded = if held { Command::ZERO } else { checked.command };
         // Under an acceleration bound, brake no harder than it allows.

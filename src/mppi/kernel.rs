@@ -121,7 +121,7 @@ impl Params {
 }
 
 /// acceleration × dt, or infinity for an unbounded (zero) acceleration.
-fn step_change(accel: f32, dt: f32) -> f32 {
+pub(crate) fn step_change(accel: f32, dt: f32) -> f32 {
     if accel > 0.0 {
         accel * dt
     } else {

@@ -70,6 +70,23 @@ pub fn restart_wins(restart: (f32, f32), warm: (f32, f32), margin: f32) -> bool 
     restart.0 < warm.0 * (1.0 - margin) && restart.1 <= warm.1
 }
 
+/// What one group of samples of a solve gave ([`Mppi::solve`]).
+#[derive(Debug, Clone, Copy)]
+struct GroupResult {
+    /// (keep-out, step) pairs evaluated.
+    pruned: u32,
+    /// Steps at which the map was looked up.
+    map_steps: u32,
+    /// Lowest sample cost.
+    min_cost: f32,
+    /// Effective sample size.
+    ess: f32,
+    /// Cost of the updated sequence's exact rollout (no control-cost term).
+    optimal_cost: f32,
+    /// That cost per critic.
+    optimal_critics: [f32; MppiCritic::COUNT],
+}
+
 /// The keep-out part of an optimal rollout's per-critic costs: encroachment, the target's
 /// clearance, collision and the map.
 fn keepout_cost(critics: &[f32; MppiCritic::COUNT]) -> f32 {
@@ -273,32 +290,34 @@ impl Mppi {
         let mut params =
             kernel::Params::from_config(cfg, (chunks - restart_chunks) * kernel::LANES, steps);
         params.current = (self.current.v, self.current.omega);
-        let (mut pruned, mut map_steps, mut min_cost, mut ess) =
-            self.iterate(&params, start, goals, keepouts, &offsets);
-        self.clamp_nominal(steps, l);
-        let (mut optimal_cost, mut optimal_critics) =
-            self.rollout_optimal(&params, start, goals, keepouts);
+        let warm = self.solve_group(&params, start, goals, keepouts, &offsets);
+        let (mut kept, mut pruned, mut map_steps) = (warm, warm.pruned, warm.map_steps);
         let mut samples = params.samples();
         let mut restarted = false;
         if restart_chunks > 0 {
             let (warm_v, warm_w, warm_optimal) = (self.u_v, self.u_w, self.optimal);
-            let current = self.current;
-            model::pursuit_seed(cfg, start, goals, current, &mut self.u_v, &mut self.u_w);
-            let mut pr = kernel::Params::from_config(cfg, restart_chunks * kernel::LANES, steps);
-            pr.current = params.current;
+            model::pursuit_seed(
+                cfg,
+                start,
+                goals,
+                self.current,
+                &mut self.u_v,
+                &mut self.u_w,
+            );
+            let pr = kernel::Params {
+                chunks: restart_chunks,
+                ..params
+            };
             samples += pr.samples();
-            let (p, m, min, e) = self.iterate(&pr, start, goals, keepouts, &offsets);
-            pruned += p;
-            map_steps += m;
-            self.clamp_nominal(steps, l);
-            let (cost, critics) = self.rollout_optimal(&pr, start, goals, keepouts);
+            let fresh = self.solve_group(&pr, start, goals, keepouts, &offsets);
+            pruned += fresh.pruned;
+            map_steps += fresh.map_steps;
             if restart_wins(
-                (cost, keepout_cost(&critics)),
-                (optimal_cost, keepout_cost(&optimal_critics)),
+                (fresh.optimal_cost, keepout_cost(&fresh.optimal_critics)),
+                (warm.optimal_cost, keepout_cost(&warm.optimal_critics)),
                 cfg.mppi.restart_margin,
             ) {
-                (optimal_cost, optimal_critics, restarted) = (cost, critics, true);
-                (min_cost, ess) = (min, e);
+                (kept, restarted) = (fresh, true);
             } else {
                 (self.u_v, self.u_w, self.optimal) = (warm_v, warm_w, warm_optimal);
             }
@@ -308,10 +327,10 @@ impl Mppi {
             steps: steps as u32,
             keepouts: keepouts.len() as u32,
             keepout_steps: pruned,
-            min_cost,
-            optimal_cost,
-            optimal_critics,
-            effective_samples: ess,
+            min_cost: kept.min_cost,
+            optimal_cost: kept.optimal_cost,
+            optimal_critics: kept.optimal_critics,
+            effective_samples: kept.ess,
             map_cells: self.map.occupied(),
             map_steps,
             restarted,
@@ -321,11 +340,37 @@ impl Mppi {
         cmd
     }
 
-    /// Clamps the nominal sequence to the velocity limits (non-finite values to 0).
-    fn clamp_nominal(&mut self, steps: usize, l: &crate::config::Limits) {
+    /// Clamps the nominal sequence to the velocity limits `(v_min, v_max, ω_min, ω_max)`
+    /// (non-finite values to the nearest of 0 within them).
+    fn clamp_nominal(&mut self, steps: usize, l: &(f32, f32, f32, f32)) {
         for t in 0..steps {
-            self.u_v[t] = crate::math::clamp_finite(self.u_v[t], l.v_min, l.v_max);
-            self.u_w[t] = crate::math::clamp_finite(self.u_w[t], l.omega_min, l.omega_max);
+            self.u_v[t] = crate::math::clamp_finite(self.u_v[t], l.0, l.1);
+            self.u_w[t] = crate::math::clamp_finite(self.u_w[t], l.2, l.3);
+        }
+    }
+
+    /// One group of samples around the nominal sequence: rollout, softmax, update, the
+    /// clamp to the velocity limits, and the exact rollout of the updated sequence into
+    /// [`Self::optimal()`].
+    fn solve_group(
+        &mut self,
+        params: &kernel::Params,
+        start: Pose2,
+        goals: &[Vec2; MAX_HORIZON],
+        keepouts: &[KeepOut<'_>],
+        offsets: &[(usize, usize); MAX_HORIZON],
+    ) -> GroupResult {
+        let (pruned, map_steps, min_cost, ess) =
+            self.iterate(params, start, goals, keepouts, offsets);
+        self.clamp_nominal(params.steps, &params.limits);
+        let (optimal_cost, optimal_critics) = self.rollout_optimal(params, start, goals, keepouts);
+        GroupResult {
+            pruned,
+            map_steps,
+            min_cost,
+            ess,
+            optimal_cost,
+            optimal_critics,
         }
     }
 

@@ -83,14 +83,10 @@ pub fn pursuit_seed(
     use crate::math::clamp_finite;
     let l = &cfg.limits;
     let dt = cfg.dt();
-    let step = |accel: f32| {
-        if accel > 0.0 {
-            accel * dt
-        } else {
-            f32::INFINITY
-        }
-    };
-    let (dv, dw) = (step(l.accel_v), step(l.accel_omega));
+    let (dv, dw) = (
+        super::kernel::step_change(l.accel_v, dt),
+        super::kernel::step_change(l.accel_omega, dt),
+    );
     let (mut x, mut y, mut th) = (start.x, start.y, start.theta);
     let (mut pv, mut pw) = (current.v, current.omega);
     for t in 0..cfg.horizon.min(crate::capacity::MAX_HORIZON) {
