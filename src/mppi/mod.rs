@@ -360,8 +360,12 @@ impl Mppi {
         keepouts: &[KeepOut<'_>],
         offsets: &[(usize, usize); MAX_HORIZON],
     ) -> GroupResult {
-        let (pruned, map_steps, min_cost, ess) =
-            self.iterate(params, start, goals, keepouts, offsets);
+        // The acceleration bound is a compile-time switch of the kernel (saves registers).
+        let (pruned, map_steps, min_cost, ess) = if params.bounded_accel() {
+            self.iterate::<true>(params, start, goals, keepouts, offsets)
+        } else {
+            self.iterate::<false>(params, start, goals, keepouts, offsets)
+        };
         self.clamp_nominal(params.steps, &params.limits);
         let (optimal_cost, optimal_critics) = self.rollout_optimal(params, start, goals, keepouts);
         GroupResult {
@@ -374,26 +378,10 @@ impl Mppi {
         }
     }
 
-    /// Rollout, softmax and update of one group of samples around the nominal sequence;
-    /// returns (pairs evaluated, map steps evaluated, min S, ESS).
-    fn iterate(
-        &mut self,
-        params: &kernel::Params,
-        start: Pose2,
-        goals: &[Vec2; MAX_HORIZON],
-        keepouts: &[KeepOut<'_>],
-        offsets: &[(usize, usize); MAX_HORIZON],
-    ) -> (u32, u32, f32, f32) {
-        // The acceleration bound is a compile-time switch of the kernel (saves registers).
-        if params.bounded_accel() {
-            self.iterate_kernel::<true>(params, start, goals, keepouts, offsets)
-        } else {
-            self.iterate_kernel::<false>(params, start, goals, keepouts, offsets)
-        }
-    }
-
-    /// [`Self::iterate`] with the acceleration bound fixed at compile time.
-    fn iterate_kernel<const ACCEL: bool>(
+    /// Rollout, softmax and update of one group of samples around the nominal sequence,
+    /// the acceleration bound fixed at compile time; returns (pairs evaluated, map steps
+    /// evaluated, min S, ESS).
+    fn iterate<const ACCEL: bool>(
         &mut self,
         params: &kernel::Params,
         start: Pose2,
