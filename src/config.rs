@@ -206,6 +206,10 @@ pub struct PredictConfig {
     /// time (with `velocity = "kalman"`: from the filter's position estimate) instead of the
     /// raw newest position (smooths a noisy detector; off = the paper).
     pub smooth_position: bool,
+    /// Standard deviation of a detected position, m: the velocity of a track with a short
+    /// history is shrunk toward standing still by as much as that noise makes it uncertain
+    /// (`predict::cvm::shrink`; not in the paper; 0 = off, as with exact detections).
+    pub position_noise: f32,
     /// Interaction-aware correction of the predictions (people push each other and the
     /// robot apart, social-force style), push at contact in m/s²; 0 = off (plain CVM).
     pub interaction: f32,
@@ -221,6 +225,7 @@ impl Default for PredictConfig {
             max_unseen_ms: Millis::new(1000),
             still_speed: 0.05,
             smooth_position: false,
+            position_noise: 0.0,
             interaction: 0.0,
             interaction_range: 1.2,
         }
@@ -707,6 +712,7 @@ impl PlannerConfig {
         // observation with its velocity (a lost target stays frozen where it was last
         // seen): no search, no growth, no age limit, no extrapolation of the lag.
         c.predict.max_unseen_ms = Millis::from_secs(3600);
+        c.predict.position_noise = 0.0;
         c.occlusion = OcclusionConfig {
             follow_prediction_ms: Millis::from_secs(3600),
             search_ms: Millis::ZERO,
@@ -742,6 +748,7 @@ impl PlannerConfig {
             3_600_000,
         )?;
         non_negative("planner.predict.still_speed", p.still_speed)?;
+        non_negative_upto("planner.predict.position_noise", p.position_noise, 1.0)?;
         non_negative("planner.predict.interaction", p.interaction)?;
         non_negative("planner.predict.interaction_range", p.interaction_range)?;
         if let VelocityEstimator::Kalman(k) = p.velocity {
@@ -1070,6 +1077,18 @@ mod tests {
         assert_eq!(
             err(|c| c.occlusion.uncertainty_max = 11.0).problem,
             Problem::TooLarge
+        );
+        assert_eq!(
+            err(|c| c.predict.position_noise = 1.5).problem,
+            Problem::TooLarge
+        );
+        assert_eq!(
+            err(|c| c.predict.position_noise = -0.1).problem,
+            Problem::Negative
+        );
+        assert_eq!(
+            err(|c| c.predict.position_noise = f32::INFINITY).problem,
+            Problem::NotFinite
         );
         let mut fast = PlannerConfig::default();
         fast.limits.omega_max = core::f32::consts::PI;

@@ -318,9 +318,7 @@ impl Planner {
         self.diag.tracks = self
             .tracks
             .update(obs.time, obs.people, robot, obs.target_id);
-        let cvm = ConstantVelocity::new(cfg.predict.velocity, cfg.predict.history)
-            .with_max_extrapolation(cfg.occlusion.max_extrapolation_ms.as_secs_f32())
-            .with_smoothing(cfg.predict.smooth_position);
+        let cvm = ConstantVelocity::from_config(&cfg);
         self.preds
             .compute(&self.tracks, &cvm, obs.time, cfg.dt(), steps, obs.target_id);
         let interaction = crate::predict::interact::Interaction {

@@ -20,6 +20,29 @@ pub struct ConstantVelocity {
     /// Start the prediction from the least-squares line through the window at the newest
     /// observation's time instead of the raw newest position (for noisy detections).
     pub smooth_position: bool,
+    /// Standard deviation of a detected position, m: the end-point and least-squares
+    /// estimates are shrunk toward standing still by [`shrink`] (0 = off, the paper).
+    pub position_noise: f32,
+}
+
+/// The prior spread of a person's velocity per axis, m/s: someone walking at about
+/// 1.3 m/s in any direction has a per-axis standard deviation near 1.
+pub const PRIOR_SPEED: f32 = 1.0;
+
+/// Shrinkage of a velocity estimate toward zero (not in the paper): with a zero-mean prior
+/// of standard deviation σ_v = [`PRIOR_SPEED`] per axis and an estimate of variance σ_e²,
+/// the posterior mean is w·v with w = σ_v² / (σ_v² + σ_e²). A new track's two detections
+/// 0.1 s apart with σ_z = 0.1 m have σ_e² = 2σ_z²/Δt² = 2 (m/s)², w = 1/3; after 0.7 s,
+/// w = 0.96. An infinite variance gives 0; NaN or a variance ≤ 0 (exact detections): 1.
+pub fn shrink(estimate_variance: f32) -> f32 {
+    let prior = PRIOR_SPEED * PRIOR_SPEED;
+    if estimate_variance.is_finite() && estimate_variance > 0.0 {
+        prior / (prior + estimate_variance)
+    } else if estimate_variance.is_infinite() {
+        0.0
+    } else {
+        1.0
+    }
 }
 
 impl ConstantVelocity {
@@ -31,7 +54,24 @@ impl ConstantVelocity {
             max_speed: 5.0,
             max_extrapolation_s: f32::INFINITY,
             smooth_position: false,
+            position_noise: 0.0,
         }
+    }
+
+    /// The same model, shrinking young tracks' velocities for detections of standard
+    /// deviation `sigma` m (see [`shrink`]; 0 = off).
+    pub const fn with_position_noise(mut self, sigma: f32) -> Self {
+        self.position_noise = sigma;
+        self
+    }
+
+    /// The planner's model as `cfg` configures it: estimator, history, extrapolation cap,
+    /// smoothing and position noise.
+    pub fn from_config(cfg: &crate::config::PlannerConfig) -> Self {
+        Self::new(cfg.predict.velocity, cfg.predict.history)
+            .with_max_extrapolation(cfg.occlusion.max_extrapolation_ms.as_secs_f32())
+            .with_smoothing(cfg.predict.smooth_position)
+            .with_position_noise(cfg.predict.position_noise)
     }
 
     /// The same model, starting its predictions from the smoothed position when `on`.
@@ -83,18 +123,22 @@ impl ConstantVelocity {
             return Vec2::zeros();
         }
         let first = track.len() - n;
+        let r = self.position_noise * self.position_noise;
         let v = match self.estimator {
             VelocityEstimator::EndPoints => {
                 let a = track.sample(first);
                 let b = track.sample(track.len() - 1);
                 let dt = b.time.secs_since(a.time);
                 if dt > 1e-3 {
-                    (b.pos - a.pos) / dt
+                    (b.pos - a.pos) / dt * shrink(2.0 * r / (dt * dt))
                 } else {
                     Vec2::zeros()
                 }
             }
-            VelocityEstimator::LeastSquares => least_squares(track, first),
+            VelocityEstimator::LeastSquares => {
+                let (v, spread) = least_squares_spread(track, first);
+                v * shrink(r / spread)
+            }
             VelocityEstimator::Kalman(noise) => {
                 kalman::filter(track, self.window.max(2), &noise).map_or(Vec2::zeros(), |e| e.vel)
             }
@@ -112,6 +156,12 @@ impl ConstantVelocity {
 
 /// Slope of the least-squares line through (t, x) and (t, y) from sample `first` on.
 fn least_squares(track: &Track, first: usize) -> Vec2 {
+    least_squares_spread(track, first).0
+}
+
+/// That slope and the spread of the times, Σ(t − t̄)² (s²): the slope's variance is
+/// σ_z² / Σ(t − t̄)². Slope 0 and spread 0 when the times do not spread.
+fn least_squares_spread(track: &Track, first: usize) -> (Vec2, f32) {
     let t0 = track.sample(first).time;
     let n = (track.len() - first) as f32;
     let (mut st, mut stt) = (0.0f32, 0.0f32);
@@ -127,9 +177,9 @@ fn least_squares(track: &Track, first: usize) -> Vec2 {
     }
     let den = n * stt - st * st;
     if den.abs() < 1e-9 {
-        return Vec2::zeros();
+        return (Vec2::zeros(), 0.0);
     }
-    (stp * n - sp * st) / den
+    ((stp * n - sp * st) / den, den / n)
 }
 
 impl Predictor for ConstantVelocity {
@@ -289,6 +339,78 @@ mod tests {
         assert!((v - Vec2::new(1.0, 0.0)).norm() < 0.05, "{v:?}");
         assert!((out[0] - Vec2::new(1.7, 2.0)).norm() < 0.01, "{:?}", out[0]);
         assert!((out[3] - Vec2::new(2.0, 2.0)).norm() < 0.03, "{:?}", out[3]);
+    }
+
+    #[test]
+    fn shrink_hand_values() {
+        assert_eq!(shrink(0.0), 1.0);
+        assert!((shrink(2.0) - 1.0 / 3.0).abs() < 1e-6);
+        assert!((shrink(1.0) - 0.5).abs() < 1e-6);
+        assert_eq!(shrink(f32::INFINITY), 0.0);
+        assert_eq!(shrink(f32::NAN), 1.0);
+        assert_eq!(shrink(-1.0), 1.0);
+    }
+
+    #[test]
+    fn position_noise_shrinks_a_young_track_more_than_an_old_one() {
+        // 1 m/s along x, σ_z = 0.1 m. Two detections 0.1 s apart: σ_e² = 2 (m/s)², w = 1/3.
+        let mut table = TrackTable::new();
+        walk(&mut table, 2, 1.0, 0.0);
+        let ends = ConstantVelocity::new(VelocityEstimator::EndPoints, 8).with_position_noise(0.1);
+        let v = ends.velocity(table.get(7).unwrap());
+        assert!((v.x - 1.0 / 3.0).abs() < 1e-4, "{v:?}");
+        // Eight over 0.7 s: σ_e² = 2·0.01/0.49, w = 0.9608.
+        let mut table = TrackTable::new();
+        walk(&mut table, 8, 1.0, 0.0);
+        let v = ends.velocity(table.get(7).unwrap());
+        assert!((v.x - 0.49 / 0.51).abs() < 1e-4, "{v:?}");
+        // Least squares over the same eight: Σ(t − t̄)² = 0.42 s², σ_e² = 0.01/0.42.
+        let ls = ConstantVelocity::new(VelocityEstimator::LeastSquares, 8).with_position_noise(0.1);
+        let v = ls.velocity(table.get(7).unwrap());
+        assert!((v.x - 0.42 / 0.43).abs() < 1e-4, "{v:?}");
+        // Off: exact.
+        let off = ConstantVelocity::new(VelocityEstimator::EndPoints, 8);
+        assert!((off.velocity(table.get(7).unwrap()).x - 1.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn shrinking_lowers_the_error_of_new_noisy_tracks() {
+        // 400 people first seen twice 0.1 s apart, walking at up to 1.5 m/s in any direction,
+        // detected with σ 0.1 m (seeded): the shrunk velocity's mean squared error is below
+        // the raw one's (a raw two-point velocity has σ ≈ 1.4 m/s per axis).
+        let mut seed = 0x2545_f491_u32;
+        let mut uniform = move || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32
+        };
+        let mut normal = || {
+            let (u1, u2) = (uniform().max(1e-7), uniform());
+            libm::sqrtf(-2.0 * libm::logf(u1)) * libm::cosf(core::f32::consts::TAU * u2)
+        };
+        let raw = ConstantVelocity::new(VelocityEstimator::EndPoints, 8);
+        let shrunk = raw.with_position_noise(0.1);
+        let (mut e_raw, mut e_shrunk) = (0.0f32, 0.0f32);
+        for id in 0..400u32 {
+            let speed = 1.5 * (normal().abs().min(1.0));
+            let heading = core::f32::consts::PI * normal();
+            let v = Vec2::new(speed * libm::cosf(heading), speed * libm::sinf(heading));
+            let mut table = TrackTable::new();
+            for k in 0..2 {
+                let p = v * (0.1 * k as f32) + Vec2::new(0.1 * normal(), 0.1 * normal());
+                table.update(
+                    Instant::from_millis(100 * k as i64),
+                    &[PersonObs::new(id, p.x, p.y)],
+                    Vec2::zeros(),
+                    None,
+                );
+            }
+            let tr = table.get(id).unwrap();
+            e_raw += (raw.velocity(tr) - v).norm_squared();
+            e_shrunk += (shrunk.velocity(tr) - v).norm_squared();
+        }
+        let (e_raw, e_shrunk) = (e_raw / 400.0, e_shrunk / 400.0);
+        assert!(e_raw > 2.0, "raw two-point error {e_raw}");
+        assert!(e_shrunk < 0.6 * e_raw, "shrunk {e_shrunk} raw {e_raw}");
     }
 
     #[test]

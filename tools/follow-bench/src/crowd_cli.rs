@@ -57,7 +57,8 @@ pub struct PredictionRow {
 /// Computes the prediction table of every recording with `cfg`'s predictor.
 pub fn prediction_rows(recs: &[Recording], cfg: &PlannerConfig) -> Vec<PredictionRow> {
     use rayon::prelude::*;
-    let planner = ConstantVelocity::new(cfg.predict.velocity, cfg.predict.history);
+    let planner = ConstantVelocity::new(cfg.predict.velocity, cfg.predict.history)
+        .with_position_noise(cfg.predict.position_noise);
     let last2 = ConstantVelocity::new(cfg.predict.velocity, 2);
     recs.par_iter()
         .map(|r| PredictionRow {

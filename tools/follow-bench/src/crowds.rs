@@ -391,7 +391,8 @@ impl PredictionProbe {
         Self {
             tracks,
             preds: Predictions::new(),
-            cvm: ConstantVelocity::new(cfg.predict.velocity, cfg.predict.history),
+            cvm: ConstantVelocity::new(cfg.predict.velocity, cfg.predict.history)
+                .with_position_noise(cfg.predict.position_noise),
             dt: cfg.dt(),
             steps: cfg.horizon,
         }

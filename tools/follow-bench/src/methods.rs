@@ -227,9 +227,7 @@ impl Tracker {
     fn observe(&mut self, i: &Input<'_>) -> Option<usize> {
         let robot = Vec2::new(i.robot.x, i.robot.y);
         self.tracks.update(i.time, i.people, robot, Some(TARGET_ID));
-        let cvm = ConstantVelocity::new(self.cfg.predict.velocity, self.cfg.predict.history)
-            .with_max_extrapolation(self.cfg.occlusion.max_extrapolation_ms.as_secs_f32())
-            .with_smoothing(self.cfg.predict.smooth_position);
+        let cvm = ConstantVelocity::from_config(&self.cfg);
         self.preds.compute(
             &self.tracks,
             &cvm,
