@@ -208,7 +208,8 @@ pub struct PredictConfig {
     pub smooth_position: bool,
     /// Standard deviation of a detected position, m: the velocity of a track with a short
     /// history is shrunk toward standing still by as much as that noise makes it uncertain
-    /// (`predict::cvm::shrink`; not in the paper; 0 = off, as with exact detections).
+    /// (`predict::cvm::shrink`; not in the paper; 0 = off, as with exact detections). Used by
+    /// the `end_points` and `least_squares` estimators; `kalman` has its own `position_noise`.
     pub position_noise: f32,
     /// Interaction-aware correction of the predictions (people push each other and the
     /// robot apart, social-force style), push at contact in m/s²; 0 = off (plain CVM).

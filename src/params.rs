@@ -157,7 +157,7 @@ pub const PARAMS: &[Param] = &[
     p("planner.predict.smooth_position", "", "—", BOOL,
         "start predictions from the history's least-squares fit (noisy detectors; off = paper)"),
     p("planner.predict.position_noise", "m", "— (0: exact)", incl(0.0, 1.0),
-        "detection noise: a young track's velocity is shrunk toward standing (0 = off)"),
+        "detection noise: a young track's end-point / least-squares velocity is shrunk toward standing (0 = off; kalman has its own)"),
     p("planner.predict.interaction", "m/s²", "—", NON_NEG,
         "social-force push between people and from the robot in the predictions (0 = plain CVM)"),
     p("planner.predict.interaction_range", "m", "—", NON_NEG,
