@@ -179,6 +179,20 @@ impl<'de> Deserialize<'de> for VelocityEstimator {
     }
 }
 
+/// The seed MPPI's restart group is drawn around (`mppi.restart_seed`; not in the paper).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RestartSeed {
+    /// One group around `mppi::model::pursuit_seed`: straight toward the goals, people
+    /// ignored.
+    Pursuit,
+    /// Two groups of half the restart's chunks each, around `mppi::model::detour_seed`
+    /// passing people on the left and on the right (where nobody is in the way, both are the
+    /// pursuit seed); the cheaper of those that win the restart rule is kept. With only one
+    /// chunk for the restart, the pursuit seed.
+    Detour,
+}
+
 /// Which predicted step the occlusion cost looks at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -444,6 +458,9 @@ pub struct MppiConfig {
     /// The restart group's result replaces the warm start's when its optimal rollout costs
     /// at least this fraction less ([`crate::mppi::restart_wins`]), in [0, 1].
     pub restart_margin: f32,
+    /// What the restart group is drawn around: `"pursuit"` (one seed straight toward the
+    /// goals) or `"detour"` (two seeds that steer round people, one passing on each side).
+    pub restart_seed: RestartSeed,
     /// Seed of the deterministic noise generator.
     pub seed: u64,
     /// Enable switches of the stage costs, MPPI's critics ([`crate::critic::MppiCritic`];
@@ -475,6 +492,7 @@ impl Default for MppiConfig {
             keepout_decay_s: 0.0,
             restart_samples: 16,
             restart_margin: 0.7,
+            restart_seed: RestartSeed::Pursuit,
             seed: 0x5eed_ada9,
             critics: MppiCritics::ALL_ON,
         }

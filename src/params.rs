@@ -256,6 +256,8 @@ pub const PARAMS: &[Param] = &[
         "rollouts drawn each cycle around a fresh goal-pursuit seed instead of the warm start, in whole chunks of 8, at most half of `samples` (0 = off, as the paper)"),
     p("planner.mppi.restart_margin", "", "—", incl(0.0, 1.0),
         "the restart group's plan replaces the warm start's when it costs this fraction less"),
+    p("planner.mppi.restart_seed", "", "—", OneOf(&["pursuit", "detour"]),
+        "the restart group's seed: straight toward the goals, or two that steer round people (left, right)"),
     p("planner.mppi.seed", "", "—", Any, "seed of the noise generator (same inputs and seed: bit-identical output)"),
     // [planner.limits]
     p("planner.limits.v_min", "m/s", "ref. 0", Between(Incl(-10.0), Incl(0.0)),

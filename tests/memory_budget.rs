@@ -134,13 +134,14 @@ fn stated_stack() -> usize {
 fn planning_cycle_fits_the_stated_stack() {
     let stack = stated_stack();
     // The planner itself lives on the heap (Box); only the cycle's frames use this stack.
-    let mut planner = Box::new(
-        Planner::new(PlannerConfig {
-            horizon: MAX_HORIZON,
-            ..PlannerConfig::default()
-        })
-        .unwrap(),
-    );
+    // MPPI's detour restart seeds on: they keep a restart group's plan on the stack.
+    let mut cfg = PlannerConfig {
+        horizon: MAX_HORIZON,
+        ..PlannerConfig::default()
+    };
+    cfg.mppi.restart_seed = adap_rpf::config::RestartSeed::Detour;
+    cfg.mppi.restart_samples = 32;
+    let mut planner = Box::new(Planner::new(cfg).unwrap());
     let handle = std::thread::Builder::new()
         .stack_size(stack)
         .spawn(move || {

@@ -59,7 +59,8 @@ fn no_allocation_in_control_loop() {
 /// The same crowd, but the sensor misses people: the target is hidden for 2.5 s in every
 /// 5 s (follow the prediction, then search), every third pedestrian is unseen in alternate
 /// 3 s windows (growing keep-outs, dropped tracks, new tracks); smoothing and the
-/// interaction-aware correction on; once with the default velocity estimator, once with the
+/// interaction-aware correction on, the young tracks' velocity shrinkage and MPPI's detour
+/// restart seeds too; once with the default velocity estimator, once with the
 /// Kalman filter (`predict.velocity = "kalman"`, which then also gives the start positions).
 #[test]
 fn no_allocation_with_occlusions_and_search() {
@@ -73,6 +74,9 @@ fn no_allocation_with_occlusions_and_search() {
         cfg.predict.velocity = velocity;
         cfg.predict.smooth_position = true;
         cfg.predict.interaction = 2.0;
+        cfg.predict.position_noise = 0.1;
+        cfg.mppi.restart_seed = adap_rpf::config::RestartSeed::Detour;
+        cfg.mppi.restart_samples = 32;
         occlusions_and_search(cfg);
     }
 }

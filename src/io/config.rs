@@ -553,6 +553,13 @@ mod tests {
         assert!(e.to_string().contains("v_maxx"), "{e}");
         let e = FileConfig::parse("[watchdog]\ntrack_timeout_ms = \"x\"\n").unwrap_err();
         assert!(e.to_string().contains("track_timeout_ms"), "{e}");
+        let e = FileConfig::parse("[planner.mppi]\nrestart_seed = \"sideways\"\n").unwrap_err();
+        assert!(e.to_string().contains("restart_seed"), "{e}");
+        let ok = FileConfig::parse("[planner.mppi]\nrestart_seed = \"detour\"\n").unwrap();
+        assert_eq!(
+            ok.planner.mppi.restart_seed,
+            crate::config::RestartSeed::Detour
+        );
         // A duration is whole milliseconds: a fraction or a negative number is refused by
         // the parser, naming the key.
         for text in [

@@ -10,7 +10,7 @@ pub mod model;
 pub mod noise;
 
 use crate::capacity::{MAX_HORIZON, MAX_KEEPOUTS, MAX_SAMPLES};
-use crate::config::PlannerConfig;
+use crate::config::{PlannerConfig, RestartSeed};
 use crate::critic::MppiCritic;
 use crate::types::{Command, LocalMap, Pose2, Vec2};
 use map::MapField;
@@ -68,6 +68,15 @@ pub struct MppiStats {
 /// paper.
 pub fn restart_wins(restart: (f32, f32), warm: (f32, f32), margin: f32) -> bool {
     restart.0 < warm.0 * (1.0 - margin) && restart.1 <= warm.1
+}
+
+/// A restart group's result and plan, kept while the other seed's group is solved.
+#[derive(Clone, Copy)]
+struct Restart {
+    result: GroupResult,
+    u_v: [f32; MAX_HORIZON],
+    u_w: [f32; MAX_HORIZON],
+    optimal: [Pose2; MAX_HORIZON + 1],
 }
 
 /// What one group of samples of a solve gave ([`Mppi::solve`]).
@@ -249,9 +258,10 @@ impl Mppi {
     /// softmax of −(S − min S)/λ, update U, and return the clamped U₀. With
     /// `mppi.restart_samples` > 0 (not in the paper) that many of the K (whole 8-sample
     /// chunks, at most half) are a second group, rolled out, weighted and updated on their
-    /// own around [`model::pursuit_seed`]; its updated sequence replaces U when
-    /// [`restart_wins`] (then [`Mppi::stats`]' costs and ESS are that group's; its work
-    /// counters count both groups).
+    /// own around [`model::pursuit_seed`] (with `mppi.restart_seed = "detour"`: two groups,
+    /// around [`model::detour_seed`] to the left and to the right); its updated sequence
+    /// replaces U when [`restart_wins`] (of two that win, the cheaper; then [`Mppi::stats`]'
+    /// costs and ESS are that group's; its work counters count every group).
     pub fn solve(
         &mut self,
         cfg: &PlannerConfig,
@@ -296,28 +306,43 @@ impl Mppi {
         let mut restarted = false;
         if restart_chunks > 0 {
             let (warm_v, warm_w, warm_optimal) = (self.u_v, self.u_w, self.optimal);
-            model::pursuit_seed(
-                cfg,
-                start,
-                goals,
-                self.current,
-                &mut self.u_v,
-                &mut self.u_w,
-            );
+            // Pursuit: one group; detour: one group passing people on the left, one on the
+            // right, each with half the chunks.
+            let detour = cfg.mppi.restart_seed == RestartSeed::Detour && restart_chunks >= 2;
+            let sides: &[f32] = if detour { &[1.0, -1.0] } else { &[0.0] };
             let pr = kernel::Params {
-                chunks: restart_chunks,
+                chunks: restart_chunks / sides.len(),
                 ..params
             };
-            samples += pr.samples();
-            let fresh = self.solve_group(&pr, start, goals, keepouts, &offsets);
-            pruned += fresh.pruned;
-            map_steps += fresh.map_steps;
-            if restart_wins(
-                (fresh.optimal_cost, keepout_cost(&fresh.optimal_critics)),
-                (warm.optimal_cost, keepout_cost(&warm.optimal_critics)),
-                cfg.mppi.restart_margin,
-            ) {
-                (kept, restarted) = (fresh, true);
+            let mut best: Option<Restart> = None;
+            for &side in sides {
+                let (u_v, u_w) = (&mut self.u_v, &mut self.u_w);
+                if detour {
+                    model::detour_seed(cfg, start, goals, self.current, keepouts, side, u_v, u_w);
+                } else {
+                    model::pursuit_seed(cfg, start, goals, self.current, u_v, u_w);
+                }
+                samples += pr.samples();
+                let fresh = self.solve_group(&pr, start, goals, keepouts, &offsets);
+                pruned += fresh.pruned;
+                map_steps += fresh.map_steps;
+                let wins = restart_wins(
+                    (fresh.optimal_cost, keepout_cost(&fresh.optimal_critics)),
+                    (warm.optimal_cost, keepout_cost(&warm.optimal_critics)),
+                    cfg.mppi.restart_margin,
+                );
+                if wins && best.is_none_or(|b| fresh.optimal_cost < b.result.optimal_cost) {
+                    best = Some(Restart {
+                        result: fresh,
+                        u_v: self.u_v,
+                        u_w: self.u_w,
+                        optimal: self.optimal,
+                    });
+                }
+            }
+            if let Some(b) = best {
+                (kept, restarted) = (b.result, true);
+                (self.u_v, self.u_w, self.optimal) = (b.u_v, b.u_w, b.optimal);
             } else {
                 (self.u_v, self.u_w, self.optimal) = (warm_v, warm_w, warm_optimal);
             }
@@ -539,6 +564,44 @@ mod tests {
         let (a, _) = head_on(0, 0.0, 4.0);
         let (b, _) = head_on(32, 0.0, 4.0);
         assert!(a < -0.3 && b < -0.3, "{a} {b}");
+    }
+
+    /// Someone steps into the way 1 m ahead, a little left of the line to goals that move
+    /// ahead at 1 m/s, while the warm start drives straight at them: one solve with each
+    /// restart seed. Returns whether the restart was adopted and the kept plan's keep-out
+    /// cost.
+    fn stepped_in(seed: RestartSeed) -> (bool, f32) {
+        let mut cfg = PlannerConfig::default();
+        cfg.mppi.samples = 128;
+        cfg.mppi.restart_samples = 32;
+        cfg.mppi.restart_seed = seed;
+        let mut m = Mppi::new(7);
+        m.u_v = [1.0; MAX_HORIZON];
+        (m.warm, m.current) = (true, Command::new(1.0, 0.0));
+        let goals = core::array::from_fn(|k| Vec2::new(1.5 + 0.1 * k as f32, 0.0));
+        let path = [Vec2::new(1.0, 0.1); MAX_HORIZON + 1];
+        m.solve(
+            &cfg,
+            Pose2::new(0.0, 0.0, 0.0),
+            &goals,
+            &keepouts(&cfg, &path),
+        );
+        (
+            m.stats().restarted,
+            keepout_cost(&m.stats().optimal_critics),
+        )
+    }
+
+    /// The pursuit seed runs through the person, so its group cannot win; a detour seed
+    /// steers round them and its plan is taken, clearer than the warm start's own dodge.
+    #[test]
+    fn a_detour_seed_takes_over_where_the_pursuit_seed_runs_into_someone() {
+        let (p_adopted, p_keepout) = stepped_in(RestartSeed::Pursuit);
+        let (d_adopted, d_keepout) = stepped_in(RestartSeed::Detour);
+        println!("keep-out cost: pursuit {p_keepout:.1} (adopted {p_adopted}), detour {d_keepout:.1} (adopted {d_adopted})");
+        assert!(!p_adopted);
+        assert!(d_adopted);
+        assert!(d_keepout < p_keepout, "{d_keepout} {p_keepout}");
     }
 
     /// A restart that never wins (margin 1) leaves the warm start's group exactly as a solve

@@ -108,6 +108,115 @@ pub fn pursuit_seed(
     }
 }
 
+/// How far ahead [`detour_seed`] probes a heading, m (about half a second at walking pace).
+pub const DETOUR_LOOK_M: f32 = 0.6;
+
+/// How many steps later than the next the people are taken for the far probe of
+/// [`detour_seed`] (0.3 s at 0.1 s steps: where they are when the robot gets there).
+pub const DETOUR_AHEAD_STEPS: usize = 3;
+
+/// [`detour_seed`] turns its aim in steps of π / this, up to π (straight back).
+pub const DETOUR_TURNS: usize = 8;
+
+/// How many times [`detour_seed`] halves a step's speed that would enter a keep-out before
+/// it takes the slowest speed the bounds allow.
+pub const DETOUR_SLOWDOWNS: usize = 3;
+
+/// The seeds of MPPI's restart group with `mppi.restart_seed = "detour"` (not in the paper;
+/// the idea of sampling around a simple controller's plan as in biased MPPI, Trevisan and
+/// Alonso-Mora 2024): like [`pursuit_seed`], but each step aims at g_k turned toward `side`
+/// (+1 left, −1 right) by the smallest multiple of π/[`DETOUR_TURNS`] whose heading is clear:
+/// the footprint centre ([`crate::config::MppiConfig::body_offset`] ahead of the pose, the robot
+/// facing that way) [`DETOUR_LOOK_M`] ahead is outside every keep-out's radius around its
+/// centre [`DETOUR_AHEAD_STEPS`] steps later, and half that far ahead outside it at the next
+/// step. Where no heading up to π is clear it brakes (v toward 0) and turns toward g_k. A
+/// step that would itself bring the footprint centre into a keep-out, closer than it is, is
+/// slowed ([`DETOUR_SLOWDOWNS`] halvings, then the slowest the bounds allow). So
+/// where nobody is in the way it is the pursuit seed, and round a person it passes on its
+/// side: the warm start can only refine the way round it once took (docs/benchmark.md).
+/// Keep-outs of zero weight are ignored. Never panics (NaN goals or poses give the values
+/// nearest 0 the bounds allow).
+#[allow(clippy::too_many_arguments)]
+pub fn detour_seed(
+    cfg: &crate::config::PlannerConfig,
+    start: crate::types::Pose2,
+    goals: &[crate::types::Vec2; crate::capacity::MAX_HORIZON],
+    current: crate::types::Command,
+    keepouts: &[super::KeepOut<'_>],
+    side: f32,
+    u_v: &mut [f32; crate::capacity::MAX_HORIZON],
+    u_w: &mut [f32; crate::capacity::MAX_HORIZON],
+) {
+    use crate::math::clamp_finite;
+    let l = &cfg.limits;
+    let dt = cfg.dt();
+    let steps = cfg.horizon.min(crate::capacity::MAX_HORIZON);
+    let b = cfg.mppi.body_offset;
+    let (dv, dw) = (
+        super::kernel::step_change(l.accel_v, dt),
+        super::kernel::step_change(l.accel_omega, dt),
+    );
+    let turn = core::f32::consts::PI / DETOUR_TURNS as f32;
+    let (mut x, mut y, mut th) = (start.x, start.y, start.theta);
+    let (mut pv, mut pw) = (current.v, current.omega);
+    for t in 0..steps {
+        let g = goals[t];
+        let (ex, ey) = (g.x - x, g.y - y);
+        let toward = libm::atan2f(ey, ex);
+        let far = (t + 1 + DETOUR_AHEAD_STEPS).min(steps);
+        let clear = |a: f32| {
+            let (c, s) = (libm::cosf(a), libm::sinf(a));
+            let probe = |reach: f32| crate::types::Vec2::new(x + reach * c, y + reach * s);
+            let (p_far, p_near) = (probe(DETOUR_LOOK_M + b), probe(0.5 * DETOUR_LOOK_M + b));
+            keepouts.iter().filter(|k| k.weight > 0.0).all(|k| {
+                let r2 = k.radius * k.radius;
+                (p_far - k.path[far]).norm_squared() >= r2
+                    && (p_near - k.path[t + 1]).norm_squared() >= r2
+            })
+        };
+        let aim = (0..=DETOUR_TURNS)
+            .map(|i| toward + side * i as f32 * turn)
+            .find(|&a| clear(a));
+        let e = crate::math::wrap_angle(aim.unwrap_or(toward) - th);
+        let w = clamp_finite(2.0 * e, pw - dw, pw + dw);
+        let w = clamp_finite(w, l.omega_min, l.omega_max);
+        let want = match aim {
+            Some(_) => libm::sqrtf(ex * ex + ey * ey) * libm::cosf(e) / dt,
+            None => 0.0,
+        };
+        let mut v = clamp_finite(want, pv - dv, pv + dv);
+        v = clamp_finite(v, l.v_min, l.v_max);
+        // The heading lags the aim: slow down while the step itself would enter someone's
+        // keep-out (halving, then the slowest the bounds allow).
+        let (c, s) = (libm::cosf(th), libm::sinf(th));
+        let centre = |v: f32| crate::types::Vec2::new(x + (v * dt + b) * c, y + (v * dt + b) * s);
+        let here = centre(0.0);
+        let enters = |v: f32| {
+            let p = centre(v);
+            keepouts.iter().filter(|k| k.weight > 0.0).any(|k| {
+                let (q, r2) = (k.path[t + 1], k.radius * k.radius);
+                (p - q).norm_squared() < r2 && (p - q).norm_squared() < (here - q).norm_squared()
+            })
+        };
+        for _ in 0..DETOUR_SLOWDOWNS {
+            if !enters(v) {
+                break;
+            }
+            v = clamp_finite(0.5 * v, pv - dv, pv + dv);
+        }
+        if enters(v) {
+            v = clamp_finite(0.0, pv - dv, pv + dv);
+        }
+        u_v[t] = v;
+        u_w[t] = w;
+        x += v * c * dt;
+        y += v * s * dt;
+        th = crate::math::wrap_angle(th + w * dt);
+        pv = v;
+        pw = w;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -206,5 +315,171 @@ mod tests {
         assert!(
             (control_cost(1.0, (1.0, 2.0), (0.5, 0.25), (0.5, 2.0)) - (0.25 + 1.0)).abs() < 1e-6
         );
+    }
+
+    /// A standing person's two keep-outs (the planner's radii and weights) and a zero-weight
+    /// one that must be ignored, along `path`.
+    fn standing<'a>(
+        cfg: &crate::config::PlannerConfig,
+        path: &'a [crate::types::Vec2; crate::capacity::MAX_HORIZON + 1],
+    ) -> [super::super::KeepOut<'a>; 3] {
+        use crate::critic::MppiCritic;
+        let ko = |radius, weight, critic| super::super::KeepOut {
+            path,
+            radius,
+            weight,
+            critic,
+        };
+        [
+            ko(cfg.mppi.d_safe, cfg.mppi.w_enc, MppiCritic::Encroachment),
+            ko(
+                cfg.mppi.collision_radius,
+                cfg.mppi.w_collision,
+                MppiCritic::Collision,
+            ),
+            ko(5.0, 0.0, MppiCritic::Encroachment),
+        ]
+    }
+
+    /// The seed's controls rolled out from `start` (the model of [`detour_seed`]).
+    fn roll(
+        start: crate::types::Pose2,
+        v: &[f32; crate::capacity::MAX_HORIZON],
+        w: &[f32; crate::capacity::MAX_HORIZON],
+        steps: usize,
+    ) -> [crate::types::Vec2; crate::capacity::MAX_HORIZON] {
+        let mut out = [crate::types::Vec2::new(0.0, 0.0); crate::capacity::MAX_HORIZON];
+        let (mut x, mut y, mut th) = (start.x, start.y, start.theta);
+        for t in 0..steps {
+            x += v[t] * libm::cosf(th) * 0.1;
+            y += v[t] * libm::sinf(th) * 0.1;
+            th += w[t] * 0.1;
+            out[t] = crate::types::Vec2::new(x, y);
+        }
+        out
+    }
+
+    /// Where nobody is in the way (nobody, someone far off, or a keep-out of weight zero
+    /// on the line) both detour seeds are the pursuit seed, bit for bit.
+    #[test]
+    fn detour_seeds_are_the_pursuit_seed_where_the_way_is_clear() {
+        let cfg = crate::config::PlannerConfig::default();
+        let goals = core::array::from_fn(|k| crate::types::Vec2::new(0.5 + 0.12 * k as f32, 0.2));
+        let start = crate::types::Pose2::new(0.0, 0.0, 0.3);
+        let now = crate::types::Command::new(0.8, 0.1);
+        let (mut pv, mut pw) = (
+            [9.0; crate::capacity::MAX_HORIZON],
+            [9.0; crate::capacity::MAX_HORIZON],
+        );
+        pursuit_seed(&cfg, start, &goals, now, &mut pv, &mut pw);
+        let far = [crate::types::Vec2::new(-20.0, 30.0); crate::capacity::MAX_HORIZON + 1];
+        let near = [crate::types::Vec2::new(1.0, 0.2); crate::capacity::MAX_HORIZON + 1];
+        let far_ko = standing(&cfg, &far);
+        let near_ko = standing(&cfg, &near);
+        for keepouts in [&[][..], &far_ko[..], &near_ko[2..]] {
+            for side in [1.0, -1.0] {
+                let (mut v, mut w) = (
+                    [9.0; crate::capacity::MAX_HORIZON],
+                    [9.0; crate::capacity::MAX_HORIZON],
+                );
+                detour_seed(&cfg, start, &goals, now, keepouts, side, &mut v, &mut w);
+                assert_eq!(
+                    (v, w),
+                    (pv, pw),
+                    "side {side}, {} keep-outs",
+                    keepouts.len()
+                );
+            }
+        }
+    }
+
+    /// Someone standing on the line to a goal 3 m ahead: the left seed passes them on the
+    /// left, the right seed on the right, both outside the collision keep-out, and both
+    /// end nearer the goal (the pursuit seed runs into them).
+    #[test]
+    fn detour_seeds_pass_a_standing_person_on_their_side() {
+        let cfg = crate::config::PlannerConfig::default();
+        let goals = [crate::types::Vec2::new(3.0, 0.0); crate::capacity::MAX_HORIZON];
+        let start = crate::types::Pose2::new(0.0, 0.0, 0.0);
+        let now = crate::types::Command::new(0.5, 0.0);
+        let person = crate::types::Vec2::new(1.2, 0.0);
+        let path = [person; crate::capacity::MAX_HORIZON + 1];
+        let keepouts = standing(&cfg, &path);
+        let (mut v, mut w) = (
+            [0.0; crate::capacity::MAX_HORIZON],
+            [0.0; crate::capacity::MAX_HORIZON],
+        );
+        pursuit_seed(&cfg, start, &goals, now, &mut v, &mut w);
+        let straight = roll(start, &v, &w, cfg.horizon);
+        let closest = |p: &[crate::types::Vec2]| {
+            p.iter()
+                .map(|q| (q - person).norm())
+                .fold(f32::INFINITY, f32::min)
+        };
+        assert!(
+            closest(&straight[..cfg.horizon]) < 0.1,
+            "the pursuit seed runs into them"
+        );
+        for side in [1.0f32, -1.0] {
+            detour_seed(&cfg, start, &goals, now, &keepouts, side, &mut v, &mut w);
+            let p = roll(start, &v, &w, cfg.horizon);
+            let p = &p[..cfg.horizon];
+            let passing = p.iter().filter(|q| (q.x - person.x).abs() < 0.3);
+            assert!(
+                passing.clone().count() > 0,
+                "side {side}: never level with them"
+            );
+            assert!(
+                passing.clone().all(|q| q.y * side > 0.5),
+                "side {side}: {p:?}"
+            );
+            let c = closest(p);
+            println!("side {side}: closest {c:.2} m, end {:?}", p[p.len() - 1]);
+            assert!(c > cfg.mppi.d_safe - 0.05, "side {side}: {c}");
+            let end = p[p.len() - 1];
+            assert!(
+                (goals[0] - end).norm() < (goals[0] - start.position()).norm() - 0.5,
+                "side {side}: no nearer the goal"
+            );
+        }
+    }
+
+    /// Boxed in (people all round, 0.5 m away): no heading is clear, so the seed brakes and
+    /// turns toward the goal; NaN goals or poses give finite controls.
+    #[test]
+    fn a_boxed_in_detour_seed_brakes_and_bad_input_gives_finite_controls() {
+        let mut cfg = crate::config::PlannerConfig::default();
+        let goals = [crate::types::Vec2::new(3.0, 1.0); crate::capacity::MAX_HORIZON];
+        let start = crate::types::Pose2::new(0.0, 0.0, 0.0);
+        let now = crate::types::Command::new(0.4, 0.0);
+        let ring: [[crate::types::Vec2; crate::capacity::MAX_HORIZON + 1]; 12] =
+            core::array::from_fn(|i| {
+                let a = i as f32 * core::f32::consts::PI / 6.0;
+                [crate::types::Vec2::new(0.5 * libm::cosf(a), 0.5 * libm::sinf(a));
+                    crate::capacity::MAX_HORIZON + 1]
+            });
+        let keepouts: std::vec::Vec<_> = ring.iter().flat_map(|p| standing(&cfg, p)).collect();
+        let (mut v, mut w) = (
+            [9.0; crate::capacity::MAX_HORIZON],
+            [9.0; crate::capacity::MAX_HORIZON],
+        );
+        for side in [1.0, -1.0] {
+            detour_seed(&cfg, start, &goals, now, &keepouts, side, &mut v, &mut w);
+            assert!(v[..cfg.horizon].iter().all(|&x| x == 0.0), "{v:?}");
+            assert!(w[0] > 0.0, "turns toward the goal: {}", w[0]);
+        }
+        cfg.limits.accel_v = 1.0;
+        detour_seed(&cfg, start, &goals, now, &keepouts, 1.0, &mut v, &mut w);
+        assert!(
+            (v[0] - 0.3).abs() < 1e-5,
+            "braking within the bound: {}",
+            v[0]
+        );
+        let nan_goals = [crate::types::Vec2::new(f32::NAN, 0.0); crate::capacity::MAX_HORIZON];
+        let bad = crate::types::Pose2::new(f32::NAN, 0.0, f32::INFINITY);
+        for (pose, g) in [(start, &nan_goals), (bad, &goals), (bad, &nan_goals)] {
+            detour_seed(&cfg, pose, g, now, &keepouts, -1.0, &mut v, &mut w);
+            assert!(v.iter().chain(w.iter()).all(|x| x.is_finite()));
+        }
     }
 }
