@@ -28,6 +28,8 @@ fn worst_case() -> PlannerConfig {
     c.predict.velocity =
         adap_rpf::config::VelocityEstimator::Kalman(adap_rpf::config::KalmanNoise::DEFAULT);
     c.predict.interaction = 2.0;
+    // Two restart groups around seeds that test every keep-out at every step and side.
+    c.mppi.restart_seed = adap_rpf::config::RestartSeed::Detour;
     c
 }
 
