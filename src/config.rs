@@ -447,8 +447,9 @@ pub struct MppiConfig {
     /// people standing still, whose prediction is no guess (docs/benchmark.md). The static
     /// map's keep-out does not decay.
     pub keepout_decay_s: f32,
-    /// Rollouts of the `samples` drawn around a fresh seed each cycle, the restart group
-    /// (`model::pursuit_seed`: straight toward the goals, people ignored), in whole chunks of
+    /// Rollouts of the `samples` drawn around fresh seeds each cycle, the restart group
+    /// (`restart_seed`: by default two seeds steering round people, `model::detour_seed`;
+    /// or `model::pursuit_seed`, straight toward the goals), in whole chunks of
     /// 8 samples (rounded up), at most half of `samples`' chunks (more are not used; ≤
     /// `MAX_SAMPLES / 2`); the others are drawn around the warm start. Not in the paper (0 = its MPPI):
     /// a warm start alone keeps the side it once chose round a person, so noisy early
@@ -492,7 +493,7 @@ impl Default for MppiConfig {
             keepout_decay_s: 0.0,
             restart_samples: 16,
             restart_margin: 0.7,
-            restart_seed: RestartSeed::Pursuit,
+            restart_seed: RestartSeed::Detour,
             seed: 0x5eed_ada9,
             critics: MppiCritics::ALL_ON,
         }

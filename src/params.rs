@@ -253,7 +253,7 @@ pub const PARAMS: &[Param] = &[
     p("planner.mppi.keepout_decay_s", "s", "ref. 0", incl(0.0, 100.0),
         "time constant of the people's keep-out weights along the horizon: step k weighs exp(−k·dt/τ) (0 = no decay, as the paper)"),
     p("planner.mppi.restart_samples", "", "ref. 0", incl(0.0, (MAX_SAMPLES / 2) as f64),
-        "rollouts drawn each cycle around a fresh goal-pursuit seed instead of the warm start, in whole chunks of 8, at most half of `samples` (0 = off, as the paper)"),
+        "rollouts drawn each cycle around fresh seeds (restart_seed) instead of the warm start, in whole chunks of 8, at most half of `samples` (0 = off, as the paper)"),
     p("planner.mppi.restart_margin", "", "—", incl(0.0, 1.0),
         "the restart group's plan replaces the warm start's when it costs this fraction less"),
     p("planner.mppi.restart_seed", "", "—", OneOf(&["pursuit", "detour"]),
