@@ -186,7 +186,8 @@ pub enum RestartSeed {
     /// One group around `mppi::model::pursuit_seed`: straight toward the goals, people
     /// ignored.
     Pursuit,
-    /// Two groups of half the restart's chunks each, around `mppi::model::detour_seed`
+    /// Two groups of half the restart's chunks each (rounded down; an odd chunk is not
+    /// drawn), around `mppi::model::detour_seed`
     /// passing people on the left and on the right (where nobody is in the way, both are the
     /// pursuit seed); the cheaper of those that win the restart rule is kept. With only one
     /// chunk for the restart, the pursuit seed.

@@ -127,9 +127,9 @@ pub const DETOUR_SLOWDOWNS: usize = 3;
 /// Alonso-Mora 2024): like [`pursuit_seed`], but each step aims at g_k turned toward `side`
 /// (+1 left, −1 right) by the smallest multiple of π/[`DETOUR_TURNS`] whose heading is clear:
 /// the footprint centre ([`crate::config::MppiConfig::body_offset`] ahead of the pose, the robot
-/// facing that way) [`DETOUR_LOOK_M`] ahead is outside every keep-out's radius around its
-/// centre [`DETOUR_AHEAD_STEPS`] steps later, and half that far ahead outside it at the next
-/// step. Where no heading up to π is clear it brakes (v toward 0) and turns toward g_k. A
+/// facing that way) [`DETOUR_LOOK_M`] ahead (no farther than g_k) is outside every keep-out's
+/// radius around its centre [`DETOUR_AHEAD_STEPS`] steps later, and half that far ahead
+/// outside it at the next step. Where no heading up to π is clear it brakes (v toward 0) and turns toward g_k. A
 /// step that would itself bring the footprint centre into a keep-out, closer than it is, is
 /// slowed ([`DETOUR_SLOWDOWNS`] halvings, then the slowest the bounds allow). So
 /// where nobody is in the way it is the pursuit seed, and round a person it passes on its
@@ -163,25 +163,28 @@ pub fn detour_seed(
         let g = goals[t];
         let (ex, ey) = (g.x - x, g.y - y);
         let toward = libm::atan2f(ey, ex);
+        let d = libm::sqrtf(ex * ex + ey * ey);
         let far = (t + 1 + DETOUR_AHEAD_STEPS).min(steps);
+        // Never probe beyond the goal: the target's own keep-out lies past it.
+        let look = DETOUR_LOOK_M.min(d);
         let clear = |a: f32| {
             let (c, s) = (libm::cosf(a), libm::sinf(a));
             let probe = |reach: f32| crate::types::Vec2::new(x + reach * c, y + reach * s);
-            let (p_far, p_near) = (probe(DETOUR_LOOK_M + b), probe(0.5 * DETOUR_LOOK_M + b));
+            let (p_far, p_near) = (probe(look + b), probe(0.5 * look + b));
             keepouts.iter().filter(|k| k.weight > 0.0).all(|k| {
                 let r2 = k.radius * k.radius;
                 (p_far - k.path[far]).norm_squared() >= r2
                     && (p_near - k.path[t + 1]).norm_squared() >= r2
             })
         };
-        let aim = (0..=DETOUR_TURNS)
-            .map(|i| toward + side * i as f32 * turn)
+        let aim = core::iter::once(toward)
+            .chain((1..=DETOUR_TURNS).map(|i| toward + side * i as f32 * turn))
             .find(|&a| clear(a));
         let e = crate::math::wrap_angle(aim.unwrap_or(toward) - th);
         let w = clamp_finite(2.0 * e, pw - dw, pw + dw);
         let w = clamp_finite(w, l.omega_min, l.omega_max);
         let want = match aim {
-            Some(_) => libm::sqrtf(ex * ex + ey * ey) * libm::cosf(e) / dt,
+            Some(_) => d * libm::cosf(e) / dt,
             None => 0.0,
         };
         let mut v = clamp_finite(want, pv - dv, pv + dv);
@@ -202,10 +205,10 @@ pub fn detour_seed(
             if !enters(v) {
                 break;
             }
-            v = clamp_finite(0.5 * v, pv - dv, pv + dv);
+            v = clamp_finite(clamp_finite(0.5 * v, pv - dv, pv + dv), l.v_min, l.v_max);
         }
         if enters(v) {
-            v = clamp_finite(0.0, pv - dv, pv + dv);
+            v = clamp_finite(clamp_finite(0.0, pv - dv, pv + dv), l.v_min, l.v_max);
         }
         u_v[t] = v;
         u_w[t] = w;
@@ -359,8 +362,9 @@ mod tests {
         out
     }
 
-    /// Where nobody is in the way (nobody, someone far off, or a keep-out of weight zero
-    /// on the line) both detour seeds are the pursuit seed, bit for bit.
+    /// Where nobody is in the way (nobody, someone far off, a keep-out of weight zero on the
+    /// line, or the target's keep-clear zone just beyond the goal) both detour seeds are the
+    /// pursuit seed, bit for bit.
     #[test]
     fn detour_seeds_are_the_pursuit_seed_where_the_way_is_clear() {
         let cfg = crate::config::PlannerConfig::default();
@@ -390,6 +394,31 @@ mod tests {
                     keepouts.len()
                 );
             }
+        }
+        // A standing target 1.5 m ahead with its 1.0 m keep-clear zone, the goal 0.2 m
+        // ahead: the zone lies beyond the goal and must not turn the seeds away.
+        let goal = [crate::types::Vec2::new(0.2, 0.0); crate::capacity::MAX_HORIZON];
+        let target = [crate::types::Vec2::new(1.5, 0.0); crate::capacity::MAX_HORIZON + 1];
+        let zone = [super::super::KeepOut {
+            path: &target,
+            radius: cfg.mppi.target_clearance,
+            weight: cfg.mppi.w_target,
+            critic: crate::critic::MppiCritic::TargetClearance,
+        }];
+        let still = crate::types::Pose2::new(0.0, 0.0, 0.0);
+        let rest = crate::types::Command::new(0.0, 0.0);
+        pursuit_seed(&cfg, still, &goal, rest, &mut pv, &mut pw);
+        for side in [1.0, -1.0] {
+            let (mut v, mut w) = (
+                [9.0; crate::capacity::MAX_HORIZON],
+                [9.0; crate::capacity::MAX_HORIZON],
+            );
+            detour_seed(&cfg, still, &goal, rest, &zone, side, &mut v, &mut w);
+            assert_eq!(
+                (v, w),
+                (pv, pw),
+                "side {side}, the target's zone past the goal"
+            );
         }
     }
 
