@@ -127,11 +127,14 @@ pub const DETOUR_SLOWDOWNS: usize = 3;
 /// Alonso-Mora 2024): like [`pursuit_seed`], but each step aims at g_k turned toward `side`
 /// (+1 left, −1 right) by the smallest multiple of π/[`DETOUR_TURNS`] whose heading is clear:
 /// the footprint centre ([`crate::config::MppiConfig::body_offset`] ahead of the pose, the robot
-/// facing that way) [`DETOUR_LOOK_M`] ahead (no farther than g_k) is outside every keep-out's
-/// radius around its centre [`DETOUR_AHEAD_STEPS`] steps later, and half that far ahead
-/// outside it at the next step. Where no heading up to π is clear it brakes (v toward 0) and turns toward g_k. A
+/// facing that way) [`DETOUR_LOOK_M`] ahead (also past a nearer g_k) is outside every
+/// keep-out's radius around its centre [`DETOUR_AHEAD_STEPS`] steps later, and half that far
+/// ahead outside it at the next step. Where no heading up to π is clear it brakes (v toward 0) and turns toward g_k. A
 /// step that would itself bring the footprint centre into a keep-out, closer than it is, is
-/// slowed ([`DETOUR_SLOWDOWNS`] halvings, then the slowest the bounds allow). So
+/// slowed ([`DETOUR_SLOWDOWNS`] halvings, then the slowest the bounds allow). Where no
+/// keep-out (the target's keep-clear zone included) is within reach of the probes it is the
+/// pursuit seed, bit for bit; in close following the target's zone, within
+/// [`DETOUR_LOOK_M`] of a goal 1.5 m behind the target, turns it aside by 22.5° or more. So
 /// where nobody is in the way it is the pursuit seed, and round a person it passes on its
 /// side: the warm start can only refine the way round it once took (docs/benchmark.md).
 /// Keep-outs of zero weight are ignored. Never panics (NaN goals or poses give the values
@@ -165,8 +168,10 @@ pub fn detour_seed(
         let toward = libm::atan2f(ey, ex);
         let d = libm::sqrtf(ex * ex + ey * ey);
         let far = (t + 1 + DETOUR_AHEAD_STEPS).min(steps);
-        // Never probe beyond the goal: the target's own keep-out lies past it.
-        let look = DETOUR_LOOK_M.min(d);
+        // The full reach even past a near goal (capping it at the goal was measured and
+        // was worse, docs/benchmark.md): in close following the target's own keep-clear
+        // zone beyond the goal then turns the seeds aside.
+        let look = DETOUR_LOOK_M;
         let clear = |a: f32| {
             let (c, s) = (libm::cosf(a), libm::sinf(a));
             let probe = |reach: f32| crate::types::Vec2::new(x + reach * c, y + reach * s);
@@ -362,9 +367,8 @@ mod tests {
         out
     }
 
-    /// Where nobody is in the way (nobody, someone far off, a keep-out of weight zero on the
-    /// line, or the target's keep-clear zone just beyond the goal) both detour seeds are the
-    /// pursuit seed, bit for bit.
+    /// Where nobody is in the way (nobody, someone far off, or a keep-out of weight zero on
+    /// the line) both detour seeds are the pursuit seed, bit for bit.
     #[test]
     fn detour_seeds_are_the_pursuit_seed_where_the_way_is_clear() {
         let cfg = crate::config::PlannerConfig::default();
@@ -394,31 +398,6 @@ mod tests {
                     keepouts.len()
                 );
             }
-        }
-        // A standing target 1.5 m ahead with its 1.0 m keep-clear zone, the goal 0.2 m
-        // ahead: the zone lies beyond the goal and must not turn the seeds away.
-        let goal = [crate::types::Vec2::new(0.2, 0.0); crate::capacity::MAX_HORIZON];
-        let target = [crate::types::Vec2::new(1.5, 0.0); crate::capacity::MAX_HORIZON + 1];
-        let zone = [super::super::KeepOut {
-            path: &target,
-            radius: cfg.mppi.target_clearance,
-            weight: cfg.mppi.w_target,
-            critic: crate::critic::MppiCritic::TargetClearance,
-        }];
-        let still = crate::types::Pose2::new(0.0, 0.0, 0.0);
-        let rest = crate::types::Command::new(0.0, 0.0);
-        pursuit_seed(&cfg, still, &goal, rest, &mut pv, &mut pw);
-        for side in [1.0, -1.0] {
-            let (mut v, mut w) = (
-                [9.0; crate::capacity::MAX_HORIZON],
-                [9.0; crate::capacity::MAX_HORIZON],
-            );
-            detour_seed(&cfg, still, &goal, rest, &zone, side, &mut v, &mut w);
-            assert_eq!(
-                (v, w),
-                (pv, pw),
-                "side {side}, the target's zone past the goal"
-            );
         }
     }
 
