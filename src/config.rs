@@ -187,9 +187,8 @@ pub enum RestartSeed {
     /// ignored.
     Pursuit,
     /// Two groups of half the restart's chunks each (rounded down; an odd chunk is not
-    /// drawn), around `mppi::model::detour_seed`
-    /// passing people on the left and on the right (where no keep-out, the target's own
-    /// included, is near the way, both are the
+    /// drawn), around `mppi::model::detour_seed` passing people on the left and on the
+    /// right (where no keep-out, the target's own included, is near the way, both are the
     /// pursuit seed); the cheaper of those that win the restart rule is kept. With only one
     /// chunk for the restart, the pursuit seed.
     Detour,
