@@ -80,32 +80,8 @@ pub fn pursuit_seed(
     u_v: &mut [f32; crate::capacity::MAX_HORIZON],
     u_w: &mut [f32; crate::capacity::MAX_HORIZON],
 ) {
-    use crate::math::clamp_finite;
-    let l = &cfg.limits;
-    let dt = cfg.dt();
-    let (dv, dw) = (
-        super::kernel::step_change(l.accel_v, dt),
-        super::kernel::step_change(l.accel_omega, dt),
-    );
-    let (mut x, mut y, mut th) = (start.x, start.y, start.theta);
-    let (mut pv, mut pw) = (current.v, current.omega);
-    for t in 0..cfg.horizon.min(crate::capacity::MAX_HORIZON) {
-        let g = goals[t];
-        let (ex, ey) = (g.x - x, g.y - y);
-        let e = crate::math::wrap_angle(libm::atan2f(ey, ex) - th);
-        let d = libm::sqrtf(ex * ex + ey * ey);
-        let w = clamp_finite(2.0 * e, pw - dw, pw + dw);
-        let w = clamp_finite(w, l.omega_min, l.omega_max);
-        let v = clamp_finite(d * libm::cosf(e) / dt, pv - dv, pv + dv);
-        let v = clamp_finite(v, l.v_min, l.v_max);
-        u_v[t] = v;
-        u_w[t] = w;
-        x += v * libm::cosf(th) * dt;
-        y += v * libm::sinf(th) * dt;
-        th = crate::math::wrap_angle(th + w * dt);
-        pv = v;
-        pw = w;
-    }
+    // With nobody to steer round, the detour seed is exactly this rule.
+    detour_seed(cfg, start, goals, current, &[], 0.0, u_v, u_w);
 }
 
 /// How far ahead [`detour_seed`] probes a heading, m (about half a second at walking pace).
@@ -124,19 +100,19 @@ pub const DETOUR_SLOWDOWNS: usize = 3;
 
 /// The seeds of MPPI's restart group with `mppi.restart_seed = "detour"` (not in the paper;
 /// the idea of sampling around a simple controller's plan as in biased MPPI, Trevisan and
-/// Alonso-Mora 2024): like [`pursuit_seed`], but each step aims at g_k turned toward `side`
+/// Alonso-Mora 2024): [`pursuit_seed`]'s rule, but each step aims at g_k turned toward `side`
 /// (+1 left, −1 right) by the smallest multiple of π/[`DETOUR_TURNS`] whose heading is clear:
-/// the footprint centre ([`crate::config::MppiConfig::body_offset`] ahead of the pose, the robot
-/// facing that way) [`DETOUR_LOOK_M`] ahead (also past a nearer g_k) is outside every
+/// the footprint centre ([`crate::config::MppiConfig::body_offset`] ahead of the pose, the
+/// robot facing that way) [`DETOUR_LOOK_M`] ahead (also past a nearer g_k) is outside every
 /// keep-out's radius around its centre [`DETOUR_AHEAD_STEPS`] steps later, and half that far
-/// ahead outside it at the next step. Where no heading up to π is clear it brakes (v toward 0) and turns toward g_k. A
-/// step that would itself bring the footprint centre into a keep-out, closer than it is, is
-/// slowed ([`DETOUR_SLOWDOWNS`] halvings, then the slowest the bounds allow). Where no
-/// keep-out (the target's keep-clear zone included) is within reach of the probes it is the
-/// pursuit seed, bit for bit; in close following the target's zone, within
-/// [`DETOUR_LOOK_M`] of a goal 1.5 m behind the target, turns it aside by 22.5° or more. So
-/// where nobody is in the way it is the pursuit seed, and round a person it passes on its
-/// side: the warm start can only refine the way round it once took (docs/benchmark.md).
+/// ahead outside it at the next step. Where no heading up to π is clear it brakes (v toward
+/// 0) and turns toward g_k. A step that would itself bring the footprint centre into a
+/// keep-out, closer than it is, is slowed ([`DETOUR_SLOWDOWNS`] halvings, then the slowest
+/// the bounds allow). Where no keep-out is within reach of the probes it is the pursuit
+/// seed, bit for bit (with no keep-outs it is how [`pursuit_seed`] is computed); round a
+/// person it passes on its side, so the restart need not refine the way round the warm start
+/// once took (docs/benchmark.md). In close following the target's own keep-clear zone, within
+/// [`DETOUR_LOOK_M`] of a goal 1.5 m behind the target, turns it aside by 22.5° or more.
 /// Keep-outs of zero weight are ignored. Never panics (NaN goals or poses give the values
 /// nearest 0 the bounds allow).
 #[allow(clippy::too_many_arguments)]
@@ -169,8 +145,7 @@ pub fn detour_seed(
         let d = libm::sqrtf(ex * ex + ey * ey);
         let far = (t + 1 + DETOUR_AHEAD_STEPS).min(steps);
         // The full reach even past a near goal (capping it at the goal was measured and
-        // was worse, docs/benchmark.md): in close following the target's own keep-clear
-        // zone beyond the goal then turns the seeds aside.
+        // was worse, docs/benchmark.md).
         let look = DETOUR_LOOK_M;
         let clear = |a: f32| {
             let (c, s) = (libm::cosf(a), libm::sinf(a));
@@ -192,8 +167,9 @@ pub fn detour_seed(
             Some(_) => d * libm::cosf(e) / dt,
             None => 0.0,
         };
-        let mut v = clamp_finite(want, pv - dv, pv + dv);
-        v = clamp_finite(v, l.v_min, l.v_max);
+        // Within the acceleration bound, then the velocity limits.
+        let bound = |v: f32| clamp_finite(clamp_finite(v, pv - dv, pv + dv), l.v_min, l.v_max);
+        let mut v = bound(want);
         // The heading lags the aim: slow down while the step itself would enter someone's
         // keep-out (halving, then the slowest the bounds allow).
         let (c, s) = (libm::cosf(th), libm::sinf(th));
@@ -210,10 +186,10 @@ pub fn detour_seed(
             if !enters(v) {
                 break;
             }
-            v = clamp_finite(clamp_finite(0.5 * v, pv - dv, pv + dv), l.v_min, l.v_max);
+            v = bound(0.5 * v);
         }
         if enters(v) {
-            v = clamp_finite(clamp_finite(0.0, pv - dv, pv + dv), l.v_min, l.v_max);
+            v = bound(0.0);
         }
         u_v[t] = v;
         u_w[t] = w;
