@@ -30,6 +30,8 @@ fn worst_case() -> PlannerConfig {
     c.predict.interaction = 2.0;
     // Two restart groups around seeds that test every keep-out at every step and side.
     c.mppi.restart_seed = adap_rpf::config::RestartSeed::Detour;
+    // The detector-noise estimate runs every cycle (the filter is on already).
+    c.predict.auto_smooth = 0.05;
     c
 }
 

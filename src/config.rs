@@ -226,6 +226,15 @@ pub struct PredictConfig {
     /// (`predict::cvm::shrink`; not in the paper; 0 = off, as with exact detections). Used by
     /// the `end_points` and `least_squares` estimators; `kalman` has its own `position_noise`.
     pub position_noise: f32,
+    /// Detector noise above which predictions are smoothed, m (not in the paper; 0 = off):
+    /// each cycle the detections' position noise is estimated from the tracks themselves
+    /// (`predict::noise::pooled_noise`, the median residual of straight-line fits); when it
+    /// is at least this, velocities and start positions come from the constant-velocity
+    /// Kalman filter with that noise as its `position_noise` (its other noise parameters
+    /// those of `velocity = "kalman"` when set, else the defaults) and `smooth_position`;
+    /// below it, or when too few tracks are long enough to tell, from `velocity` as
+    /// configured. For a perception host whose noise is not known in advance.
+    pub auto_smooth: f32,
     /// Interaction-aware correction of the predictions (people push each other and the
     /// robot apart, social-force style), push at contact in m/s²; 0 = off (plain CVM).
     pub interaction: f32,
@@ -242,6 +251,7 @@ impl Default for PredictConfig {
             still_speed: 0.05,
             smooth_position: false,
             position_noise: 0.0,
+            auto_smooth: 0.0,
             interaction: 0.0,
             interaction_range: 1.2,
         }
@@ -734,6 +744,7 @@ impl PlannerConfig {
         // seen): no search, no growth, no age limit, no extrapolation of the lag.
         c.predict.max_unseen_ms = Millis::from_secs(3600);
         c.predict.position_noise = 0.0;
+        c.predict.auto_smooth = 0.0;
         c.occlusion = OcclusionConfig {
             follow_prediction_ms: Millis::from_secs(3600),
             search_ms: Millis::ZERO,
@@ -770,6 +781,7 @@ impl PlannerConfig {
         )?;
         non_negative("planner.predict.still_speed", p.still_speed)?;
         non_negative_upto("planner.predict.position_noise", p.position_noise, 1.0)?;
+        non_negative_upto("planner.predict.auto_smooth", p.auto_smooth, 1.0)?;
         non_negative("planner.predict.interaction", p.interaction)?;
         non_negative("planner.predict.interaction_range", p.interaction_range)?;
         if let VelocityEstimator::Kalman(k) = p.velocity {
@@ -1109,6 +1121,18 @@ mod tests {
         );
         assert_eq!(
             err(|c| c.predict.position_noise = f32::INFINITY).problem,
+            Problem::NotFinite
+        );
+        assert_eq!(
+            err(|c| c.predict.auto_smooth = 2.0).problem,
+            Problem::TooLarge
+        );
+        assert_eq!(
+            err(|c| c.predict.auto_smooth = -0.01).problem,
+            Problem::Negative
+        );
+        assert_eq!(
+            err(|c| c.predict.auto_smooth = f32::NAN).problem,
             Problem::NotFinite
         );
         let mut fast = PlannerConfig::default();

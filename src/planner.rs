@@ -76,6 +76,13 @@ pub struct Diagnostics {
     pub tracks: UpdateReport,
     /// People predicted (target included).
     pub people: usize,
+    /// The detections' position noise estimated from the tracks this cycle, m
+    /// (`predict::noise::pooled_noise`; None when `predict.auto_smooth` is off or too few
+    /// tracks are long enough).
+    pub noise: Option<f32>,
+    /// `predict.auto_smooth` found the detections noisy this cycle and switched its
+    /// predictions to the smoothing Kalman filter.
+    pub smoothed: bool,
     /// MPPI counters (zero when MPPI did not run).
     pub mppi: MppiStats,
     /// Candidates evaluated.
@@ -113,6 +120,8 @@ impl Diagnostics {
             steps: 0,
             tracks: UpdateReport::ZERO,
             people: 0,
+            noise: None,
+            smoothed: false,
             mppi: MppiStats::ZERO,
             candidates_evaluated: 0,
             time_reversals: 0,
@@ -296,6 +305,8 @@ impl Planner {
         self.diag.unguarded_v = 0.0;
         self.diag.sensor_covered = false;
         self.diag.blind_hold = false;
+        self.diag.noise = None;
+        self.diag.smoothed = false;
         if !obs.robot.is_finite() {
             self.mppi.reset();
             return self.finish(Command::ZERO, Status::InvalidInput);
@@ -318,7 +329,14 @@ impl Planner {
         self.diag.tracks = self
             .tracks
             .update(obs.time, obs.people, robot, obs.target_id);
-        let cvm = ConstantVelocity::from_config(&cfg);
+        let noise = if cfg.predict.auto_smooth > 0.0 {
+            crate::predict::noise::pooled_noise(&self.tracks, cfg.predict.history)
+        } else {
+            None
+        };
+        self.diag.noise = noise;
+        let cvm = ConstantVelocity::from_config(&cfg).adapted(noise, cfg.predict.auto_smooth);
+        self.diag.smoothed = crate::predict::noisy(noise, cfg.predict.auto_smooth);
         self.preds
             .compute(&self.tracks, &cvm, obs.time, cfg.dt(), steps, obs.target_id);
         let interaction = crate::predict::interact::Interaction {

@@ -61,13 +61,16 @@ fn no_allocation_in_control_loop() {
 /// 3 s windows (growing keep-outs, dropped tracks, new tracks); smoothing and the
 /// interaction-aware correction on, the young tracks' velocity shrinkage and MPPI's detour
 /// restart seeds too; once with the default velocity estimator, once with the
-/// Kalman filter (`predict.velocity = "kalman"`, which then also gives the start positions).
+/// Kalman filter (`predict.velocity = "kalman"`, which then also gives the start positions),
+/// once with noisy detections (±0.15 m) and `predict.auto_smooth`, which then estimates the
+/// noise and switches to the smoothing filter.
 #[test]
 fn no_allocation_with_occlusions_and_search() {
     use adap_rpf::config::{KalmanNoise, VelocityEstimator};
-    for velocity in [
-        PlannerConfig::default().predict.velocity,
-        VelocityEstimator::Kalman(KalmanNoise::DEFAULT),
+    for (velocity, jitter) in [
+        (PlannerConfig::default().predict.velocity, 0.0),
+        (VelocityEstimator::Kalman(KalmanNoise::DEFAULT), 0.0),
+        (PlannerConfig::default().predict.velocity, 0.15),
     ] {
         // Every optional switch on, too.
         let mut cfg = PlannerConfig::default();
@@ -77,16 +80,18 @@ fn no_allocation_with_occlusions_and_search() {
         cfg.predict.position_noise = 0.1;
         cfg.mppi.restart_seed = adap_rpf::config::RestartSeed::Detour;
         cfg.mppi.restart_samples = 32;
-        occlusions_and_search(cfg);
+        cfg.predict.auto_smooth = 0.05;
+        occlusions_and_search(cfg, jitter);
     }
 }
 
-fn occlusions_and_search(cfg: PlannerConfig) {
+fn occlusions_and_search(cfg: PlannerConfig, jitter: f32) {
     let mut planner = Box::new(Planner::new(cfg).expect("valid config"));
     let mut crowd = common::Crowd::new(MAX_PEOPLE - 1, 7);
     let mut seen = [adap_rpf::PersonObs::new(0, 0.0, 0.0); MAX_PEOPLE];
     let (statuses, a, f) = counted(|| {
         let mut statuses = [0u32; 3]; // following, searching, other
+        let mut smoothed = 0u32;
         for k in 0..1000usize {
             let full = crowd.observation();
             let mut n = 0;
@@ -98,6 +103,10 @@ fn occlusions_and_search(cfg: PlannerConfig) {
                 };
                 if !hide {
                     seen[n] = *p;
+                    // A fixed pseudo-random pattern of detector errors, ±`jitter` m.
+                    let h = (k * 31 + i * 17) % 13;
+                    seen[n].x += jitter * (h as f32 / 6.0 - 1.0);
+                    seen[n].y += jitter * (((h * 7) % 13) as f32 / 6.0 - 1.0);
                     n += 1;
                 }
             }
@@ -105,6 +114,7 @@ fn occlusions_and_search(cfg: PlannerConfig) {
                 people: &seen[..n],
                 ..full
             });
+            smoothed += u32::from(planner.diagnostics().smoothed);
             statuses[match out.status {
                 adap_rpf::Status::Following => 0,
                 adap_rpf::Status::Searching => 1,
@@ -112,9 +122,18 @@ fn occlusions_and_search(cfg: PlannerConfig) {
             }] += 1;
             crowd.advance(out.command);
         }
-        statuses
+        (statuses, smoothed)
     });
-    println!("1000 cycles with occlusions: {a} allocations, {f} deallocations, {statuses:?}");
+    let (statuses, smoothed) = statuses;
+    println!(
+        "1000 cycles with occlusions, jitter {jitter} m: {a} allocations, {f} deallocations, \
+         {statuses:?}, {smoothed} cycles smoothed"
+    );
+    assert_eq!(
+        smoothed > 500,
+        jitter > 0.0,
+        "auto_smooth must switch on the noisy detections only ({smoothed} cycles)"
+    );
     assert_eq!((a, f), (0, 0), "allocations during the control loop");
     assert!(
         statuses[0] > 300 && statuses[1] > 100,

@@ -1,7 +1,7 @@
 //! The constant-velocity model (CVM).
 
 use super::{kalman, Predictor, Track};
-use crate::config::VelocityEstimator;
+use crate::config::{KalmanNoise, VelocityEstimator};
 use crate::types::{Instant, Vec2};
 
 /// Constant-velocity prediction: p(t + k·dt) = p(t) + k·dt·v (paper Sec. III-A), with v
@@ -45,6 +45,13 @@ pub fn shrink(estimate_variance: f32) -> f32 {
     }
 }
 
+/// Whether detections whose noise is estimated at `noise` m count as noisy for a
+/// switching threshold `threshold` (`PredictConfig::auto_smooth`): a finite estimate of at
+/// least a positive threshold.
+pub fn noisy(noise: Option<f32>, threshold: f32) -> bool {
+    noise.is_some_and(|s| threshold > 0.0 && s.is_finite() && s >= threshold)
+}
+
 impl ConstantVelocity {
     /// A CVM over the last `window` observations.
     pub const fn new(estimator: VelocityEstimator, window: usize) -> Self {
@@ -72,6 +79,27 @@ impl ConstantVelocity {
             .with_max_extrapolation(cfg.occlusion.max_extrapolation_ms.as_secs_f32())
             .with_smoothing(cfg.predict.smooth_position)
             .with_position_noise(cfg.predict.position_noise)
+    }
+
+    /// The model for detections whose noise is estimated at `noise` m (see
+    /// `PredictConfig::auto_smooth`): with `noise` at least `threshold` (> 0), the Kalman
+    /// filter with that position noise (its other parameters this model's, when it is a
+    /// Kalman model, else [`KalmanNoise::DEFAULT`]) and smoothing; otherwise unchanged.
+    pub fn adapted(self, noise: Option<f32>, threshold: f32) -> Self {
+        let Some(sigma) = noise.filter(|_| noisy(noise, threshold)) else {
+            return self;
+        };
+        let base = match self.estimator {
+            VelocityEstimator::Kalman(k) => k,
+            _ => KalmanNoise::DEFAULT,
+        };
+        let mut m = self;
+        m.estimator = VelocityEstimator::Kalman(KalmanNoise {
+            position_noise: sigma,
+            ..base
+        });
+        m.smooth_position = true;
+        m
     }
 
     /// The same model, starting its predictions from the smoothed position when `on`.
@@ -224,6 +252,53 @@ mod tests {
             )];
             table.update(t, &p, Vec2::zeros(), None);
         }
+    }
+
+    #[test]
+    fn adapted_switches_to_the_smoothing_kalman_filter_above_the_threshold_only() {
+        let base = ConstantVelocity::new(VelocityEstimator::EndPoints, 8);
+        for (noise, threshold) in [
+            (None, 0.05),
+            (Some(0.04), 0.05),
+            (Some(0.2), 0.0),
+            (Some(f32::NAN), 0.05),
+            (Some(f32::INFINITY), 0.05),
+        ] {
+            let m = base.adapted(noise, threshold);
+            assert_eq!(
+                m.estimator,
+                VelocityEstimator::EndPoints,
+                "{noise:?} {threshold}"
+            );
+            assert!(!m.smooth_position);
+        }
+        let m = base.adapted(Some(0.1), 0.05);
+        assert!(m.smooth_position);
+        let VelocityEstimator::Kalman(k) = m.estimator else {
+            panic!("{:?}", m.estimator)
+        };
+        assert_eq!(
+            k,
+            KalmanNoise {
+                position_noise: 0.1,
+                ..KalmanNoise::DEFAULT
+            }
+        );
+        // A Kalman model keeps its own process noise, gate and prior.
+        let own = KalmanNoise {
+            accel_noise: 2.0,
+            position_noise: 0.3,
+            initial_speed: 1.0,
+            gate: 4.0,
+        };
+        let m = ConstantVelocity::new(VelocityEstimator::Kalman(own), 8).adapted(Some(0.12), 0.05);
+        assert_eq!(
+            m.estimator,
+            VelocityEstimator::Kalman(KalmanNoise {
+                position_noise: 0.12,
+                ..own
+            })
+        );
     }
 
     #[test]

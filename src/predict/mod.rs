@@ -11,9 +11,10 @@
 mod cvm;
 pub mod interact;
 pub mod kalman;
+pub mod noise;
 mod tracks;
 
-pub use cvm::ConstantVelocity;
+pub use cvm::{noisy, ConstantVelocity};
 pub use tracks::{Track, TrackSample, TrackStats, TrackTable, UpdateReport};
 
 use crate::capacity::{MAX_HORIZON, MAX_PEOPLE};

@@ -1,0 +1,137 @@
+//! `predict.auto_smooth`: the planner estimates the detector's noise from its own tracks
+//! and switches its predictions to the smoothing Kalman filter only when the detections
+//! are noisy.
+
+use adap_rpf::{Instant, Observation, PersonObs, Planner, PlannerConfig, Pose2};
+
+/// Seeded Gaussian numbers (xorshift + Box-Muller).
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        ((self.0 >> 40) as f32 + 0.5) / (1u64 << 24) as f32
+    }
+    fn gauss(&mut self) -> f32 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f32::consts::PI * v).cos()
+    }
+}
+
+/// What one run saw, cycle by cycle.
+struct Run {
+    noise: Vec<Option<f32>>,
+    smoothed: Vec<bool>,
+    /// The target's predicted velocity error, m/s (it walks +x at 1 m/s).
+    target_velocity_error: Vec<f32>,
+}
+
+/// 80 cycles: the target (id 1) walks +x at 1 m/s 2 m ahead of a standing robot, six
+/// people walk straight lines around it; every detection has per-axis noise `sigma`.
+fn run(cfg: PlannerConfig, sigma: f32, seed: u64) -> Run {
+    let mut p = Box::new(Planner::new(cfg).unwrap());
+    let mut rng = Rng(seed);
+    let mut r = Run {
+        noise: Vec::new(),
+        smoothed: Vec::new(),
+        target_velocity_error: Vec::new(),
+    };
+    for k in 0..80i64 {
+        let s = 0.1 * k as f32;
+        let mut people = vec![PersonObs::new(1, 2.0 + s, 0.0)];
+        for i in 0..6u32 {
+            let a = i as f32;
+            people.push(PersonObs::new(
+                10 + i,
+                -3.0 + a + a.cos() * 0.8 * s,
+                3.0 - a + a.sin() * 0.8 * s,
+            ));
+        }
+        for o in &mut people {
+            o.x += sigma * rng.gauss();
+            o.y += sigma * rng.gauss();
+        }
+        p.update(&Observation {
+            time: Instant::from_millis(k * 100),
+            robot: Pose2::new(0.0, 0.0, 0.0),
+            target_id: Some(1),
+            people: &people,
+            map: None,
+        });
+        let d = p.diagnostics();
+        r.noise.push(d.noise);
+        r.smoothed.push(d.smoothed);
+        let preds = p.predictions();
+        let t = preds.target().map(|i| preds[i].velocity);
+        r.target_velocity_error
+            .push(t.map_or(f32::NAN, |v| ((v.x - 1.0).powi(2) + v.y.powi(2)).sqrt()));
+    }
+    r
+}
+
+fn auto() -> PlannerConfig {
+    let mut c = PlannerConfig::default();
+    c.predict.auto_smooth = 0.05;
+    c
+}
+
+fn rms(v: &[f32]) -> f32 {
+    (v.iter().map(|e| e * e).sum::<f32>() / v.len() as f32).sqrt()
+}
+
+#[test]
+fn exact_detections_keep_the_configured_estimator() {
+    let r = run(auto(), 0.0, 1);
+    assert!(
+        r.smoothed.iter().all(|s| !s),
+        "switched on exact detections"
+    );
+    // Known once three tracks hold six observations (cycle 5 on).
+    assert!(
+        r.noise[..5].iter().all(Option::is_none),
+        "{:?}",
+        &r.noise[..5]
+    );
+    assert!(
+        r.noise[5..].iter().all(|n| n.is_some_and(|n| n < 1e-3)),
+        "{:?}",
+        r.noise
+    );
+}
+
+#[test]
+fn a_noisy_detector_is_recognised_and_smoothed() {
+    let r = run(auto(), 0.1, 7);
+    let later = &r.noise[10..];
+    assert!(
+        later
+            .iter()
+            .all(|n| n.is_some_and(|n| (0.06..0.14).contains(&n))),
+        "estimated noise {later:?}"
+    );
+    let on = r.smoothed[10..].iter().filter(|s| **s).count();
+    assert!(on >= 65, "smoothed in {on} of 70 cycles");
+}
+
+#[test]
+fn the_switch_is_off_by_default_and_costs_nothing_then() {
+    let r = run(PlannerConfig::default(), 0.1, 7);
+    assert!(r.noise.iter().all(Option::is_none));
+    assert!(r.smoothed.iter().all(|s| !s));
+}
+
+#[test]
+fn smoothing_lowers_the_velocity_error_under_noise() {
+    // Same detections (same seed), the switch off and on: the target's velocity error
+    // over the last 60 cycles.
+    let mut off = Vec::new();
+    let mut on = Vec::new();
+    for seed in 1..=5 {
+        off.extend(run(PlannerConfig::default(), 0.1, seed).target_velocity_error[20..].to_vec());
+        on.extend(run(auto(), 0.1, seed).target_velocity_error[20..].to_vec());
+    }
+    let (off, on) = (rms(&off), rms(&on));
+    println!("target velocity RMS error: end points {off:.3} m/s, auto-smoothed {on:.3} m/s");
+    assert!(on < 0.9 * off, "end points {off}, smoothed {on}");
+}
