@@ -228,8 +228,8 @@ pub struct PredictConfig {
     pub position_noise: f32,
     /// Detector noise above which predictions are smoothed, m (not in the paper; 0 = off):
     /// each cycle the detections' position noise is estimated from the tracks themselves
-    /// (`predict::noise::pooled_noise`, the median residual of straight-line fits); when it
-    /// is at least this, velocities and start positions come from the constant-velocity
+    /// (`predict::noise::pooled_noise`, the median residual of straight-line fits, averaged
+    /// over cycles with a 2 s time constant); when it is at least this, velocities and start positions come from the constant-velocity
     /// Kalman filter with that noise as its `position_noise` (its other noise parameters
     /// those of `velocity = "kalman"` when set, else the defaults) and `smooth_position`;
     /// below it, or when too few tracks are long enough to tell, from `velocity` as

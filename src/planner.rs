@@ -76,9 +76,9 @@ pub struct Diagnostics {
     pub tracks: UpdateReport,
     /// People predicted (target included).
     pub people: usize,
-    /// The detections' position noise estimated from the tracks this cycle, m
-    /// (`predict::noise::pooled_noise`; None when `predict.auto_smooth` is off or too few
-    /// tracks are long enough).
+    /// The detections' position noise estimated from the tracks, m (the running mean of
+    /// `predict::noise::pooled_noise`, `predict::noise::running`; None when
+    /// `predict.auto_smooth` is off or no cycle yet had enough long tracks).
     pub noise: Option<f32>,
     /// `predict.auto_smooth` found the detections noisy this cycle and switched its
     /// predictions to the smoothing Kalman filter.
@@ -150,6 +150,8 @@ pub struct Planner {
     /// The last cycle whose scan was blind (someone over the sensor), for
     /// `guard.blind_hold_ms`.
     last_blind: Option<Instant>,
+    /// The running estimate of the detector's noise (`predict.auto_smooth`), m.
+    noise: Option<f32>,
 }
 
 impl Planner {
@@ -171,6 +173,7 @@ impl Planner {
             last_target: None,
             time_reversals: 0,
             last_blind: None,
+            noise: None,
         })
     }
 
@@ -225,6 +228,7 @@ impl Planner {
         self.mppi.reset();
         self.last_time = None;
         self.last_blind = None;
+        self.noise = None;
     }
 
     fn finish(&mut self, command: Command, status: Status) -> Output {
@@ -330,7 +334,10 @@ impl Planner {
             .tracks
             .update(obs.time, obs.people, robot, obs.target_id);
         let noise = if cfg.predict.auto_smooth > 0.0 {
-            crate::predict::noise::pooled_noise(&self.tracks, cfg.predict.history)
+            use crate::predict::noise;
+            let now = noise::pooled_noise(&self.tracks, cfg.predict.history);
+            self.noise = noise::running(self.noise, now, cfg.dt());
+            self.noise
         } else {
             None
         };

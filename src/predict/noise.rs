@@ -8,7 +8,8 @@
 //! (n − 2)·σ² per axis, so RSS / (2(n − 2)) estimates σ² from one track
 //! ([`residual_variance`]). People who turn inflate their own estimate; the median over
 //! every track long enough ([`pooled_noise`]) is robust to a few of them, and is shared:
-//! the noise is the sensor's, not the person's.
+//! the noise is the sensor's, not the person's; and since the sensor's noise does not
+//! change between cycles, the estimate used is a running mean of the cycles' ([`running`]).
 //!
 //! Allocation-free: at most [`crate::capacity::MAX_PEOPLE`] values on the stack, sorted in
 //! place. Non-finite positions or times make a track not count.
@@ -97,6 +98,32 @@ pub fn pooled_noise(table: &TrackTable, window: usize) -> Option<f32> {
     Some(libm::sqrtf(median.max(0.0)))
 }
 
+/// Time constant of the running estimate ([`running`]), s: the sensor's noise does not
+/// change from cycle to cycle, a crowd's turning people do, so a few cycles' spike of the
+/// pooled estimate (many people turning at once) is averaged away.
+pub const TIME_CONSTANT_S: f32 = 2.0;
+
+/// The running estimate of the detector's noise after a cycle `dt` s long whose pooled
+/// estimate was `now` ([`pooled_noise`]): exponentially smoothed, weight
+/// dt / [`TIME_CONSTANT_S`] (at most 1) on the new value; the first estimate as it is; kept
+/// through cycles without one. A non-finite `dt` or value changes nothing.
+pub fn running(previous: Option<f32>, now: Option<f32>, dt: f32) -> Option<f32> {
+    let Some(n) = now.filter(|n| n.is_finite()) else {
+        return previous;
+    };
+    match previous {
+        None => Some(n),
+        Some(e) => {
+            let w = dt / TIME_CONSTANT_S;
+            if w.is_finite() {
+                Some(e + w.clamp(0.0, 1.0) * (n - e))
+            } else {
+                Some(e)
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -148,6 +175,28 @@ mod tests {
                 -2.0 + libm::sinf(a) * s + sigma * r.gauss(),
             )
         })
+    }
+
+    #[test]
+    fn the_running_estimate_averages_spikes_and_keeps_through_gaps() {
+        assert_eq!(running(None, None, 0.1), None);
+        assert_eq!(running(None, Some(0.1), 0.1), Some(0.1));
+        assert_eq!(running(Some(0.1), None, 0.1), Some(0.1));
+        // dt / τ = 0.05 of the way to the new value.
+        let e = running(Some(0.0), Some(0.2), 0.1).unwrap();
+        assert!((e - 0.01).abs() < 1e-6, "{e}");
+        // A long cycle takes the new value.
+        assert_eq!(running(Some(0.0), Some(0.2), 5.0), Some(0.2));
+        for bad in [f32::NAN, f32::INFINITY] {
+            assert_eq!(running(Some(0.1), Some(bad), 0.1), Some(0.1));
+            assert_eq!(running(Some(0.1), Some(0.3), bad), Some(0.1));
+        }
+        // Three cycles of a 0.2 m spike over exact detections stay far below 0.05 m.
+        let mut e = Some(0.0);
+        for _ in 0..3 {
+            e = running(e, Some(0.2), 0.1);
+        }
+        assert!(e.unwrap() < 0.03, "{e:?}");
     }
 
     #[test]

@@ -374,12 +374,17 @@ fn drive(r: &mut Robot, v: f64, omega: f64) {
     r.theta = wrap(r.theta + r.omega * DT);
 }
 
-/// The planner's predictor run beside the controller on the same observations, scored
-/// against the recording.
+/// The planner's predictor (its configured model, smoothing and `auto_smooth` included) run
+/// beside the controller on the same observations, scored against the recording.
 struct PredictionProbe {
     tracks: TrackTable,
     preds: Predictions,
     cvm: ConstantVelocity,
+    /// `predict.auto_smooth` and `predict.history`: the probe adapts its model to the
+    /// detections' noise exactly as the planner does.
+    auto_smooth: f32,
+    history: usize,
+    noise: Option<f32>,
     dt: f32,
     steps: usize,
 }
@@ -391,8 +396,10 @@ impl PredictionProbe {
         Self {
             tracks,
             preds: Predictions::new(),
-            cvm: ConstantVelocity::new(cfg.predict.velocity, cfg.predict.history)
-                .with_position_noise(cfg.predict.position_noise),
+            cvm: ConstantVelocity::from_config(cfg),
+            auto_smooth: cfg.predict.auto_smooth,
+            history: cfg.predict.history,
+            noise: None,
             dt: cfg.dt(),
             steps: cfg.horizon,
         }
@@ -410,9 +417,15 @@ impl PredictionProbe {
         robot: Vec2,
     ) -> (u32, f64, f64, u64) {
         let rep = self.tracks.update(time, people, robot, Some(TARGET_ID));
+        if self.auto_smooth > 0.0 {
+            use adap_rpf::predict::noise;
+            let now = noise::pooled_noise(&self.tracks, self.history);
+            self.noise = noise::running(self.noise, now, self.dt);
+        }
+        let cvm = self.cvm.adapted(self.noise, self.auto_smooth);
         self.preds.compute(
             &self.tracks,
-            &self.cvm,
+            &cvm,
             time,
             self.dt,
             self.steps,

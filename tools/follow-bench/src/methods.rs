@@ -203,6 +203,8 @@ struct Tracker {
     goals: [Vec2; MAX_HORIZON],
     steps: usize,
     heading: Option<f32>,
+    /// The running detector-noise estimate (`predict.auto_smooth`), as the planner's.
+    noise: Option<f32>,
 }
 
 impl Tracker {
@@ -220,6 +222,7 @@ impl Tracker {
             goals: [Vec2::zeros(); MAX_HORIZON],
             steps: 0,
             heading: None,
+            noise: None,
         }
     }
 
@@ -227,7 +230,14 @@ impl Tracker {
     fn observe(&mut self, i: &Input<'_>) -> Option<usize> {
         let robot = Vec2::new(i.robot.x, i.robot.y);
         self.tracks.update(i.time, i.people, robot, Some(TARGET_ID));
-        let cvm = ConstantVelocity::from_config(&self.cfg);
+        // The planner's predictions, `predict.auto_smooth` included.
+        let p = &self.cfg.predict;
+        if p.auto_smooth > 0.0 {
+            use adap_rpf::predict::noise;
+            let now = noise::pooled_noise(&self.tracks, p.history);
+            self.noise = noise::running(self.noise, now, self.cfg.dt());
+        }
+        let cvm = ConstantVelocity::from_config(&self.cfg).adapted(self.noise, p.auto_smooth);
         self.preds.compute(
             &self.tracks,
             &cvm,
