@@ -145,6 +145,12 @@ pub struct GuardConfig {
     /// taken as standing; 1.5 is a brisk walk: measured and off, docs/benchmark.md). See
     /// [`unknown_copy`].
     pub unknown_speed: f32,
+    /// The standstill clearance grows by this many times the detector's position noise
+    /// estimated from the tracks (`predict::noise`, the same running estimate as
+    /// `predict.auto_smooth`'s), m per m (default 0 = off; not in the paper): ISO/TS
+    /// 15066's position uncertainty of the person Z_d, from what the sensor's own tracks
+    /// show rather than a datasheet. Exact detections add nothing.
+    pub noise_sigmas: f32,
 }
 
 impl Default for GuardConfig {
@@ -165,6 +171,7 @@ impl Default for GuardConfig {
             blind_hold_ms: Millis::ZERO,
             sensor_offset: 0.0,
             unknown_speed: 0.0,
+            noise_sigmas: 0.0,
         }
     }
 }
@@ -190,6 +197,7 @@ impl GuardConfig {
         non_negative_upto("planner.guard.blind_radius", self.blind_radius, 10.0)?;
         duration("planner.guard.blind_hold_ms", self.blind_hold_ms, 0, 10_000)?;
         non_negative_upto("planner.guard.unknown_speed", self.unknown_speed, 10.0)?;
+        non_negative_upto("planner.guard.noise_sigmas", self.noise_sigmas, 10.0)?;
         within("planner.guard.sensor_offset", self.sensor_offset, -2.0, 2.0)?;
         Ok(())
     }
@@ -1339,6 +1347,15 @@ mod tests {
         c = cfg;
         c.margin = -1.0;
         assert_eq!(c.validate().unwrap_err().problem, Problem::Negative);
+        c = cfg;
+        c.noise_sigmas = 11.0;
+        let e = c.validate().unwrap_err();
+        assert_eq!(
+            (e.field, e.problem),
+            ("planner.guard.noise_sigmas", Problem::TooLarge)
+        );
+        c.noise_sigmas = f32::NAN;
+        assert_eq!(c.validate().unwrap_err().problem, Problem::NotFinite);
         cfg.validate().unwrap();
     }
 }

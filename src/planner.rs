@@ -92,6 +92,10 @@ pub struct Diagnostics {
     /// The speed limit the guard ([`crate::guard`]) computed for this cycle's command, m/s
     /// (∞ when nobody limits it, the guard is off or MPPI did not run).
     pub guard_limit: f32,
+    /// The standstill clearance the guard kept this cycle, m: `guard.margin`, plus
+    /// `guard.noise_sigmas` times the estimated detector noise (0 when the guard did not
+    /// run).
+    pub guard_margin: f32,
     /// MPPI's linear velocity before the guard, m/s.
     pub unguarded_v: f32,
     /// Someone seen stood over the sensor this cycle ([`crate::guard::sensor_covered`]):
@@ -126,6 +130,7 @@ impl Diagnostics {
             candidates_evaluated: 0,
             time_reversals: 0,
             guard_limit: f32::INFINITY,
+            guard_margin: 0.0,
             unguarded_v: 0.0,
             blind_hold: false,
             sensor_covered: false,
@@ -254,10 +259,19 @@ impl Planner {
     /// that the bounded brake is the guard's own.
     fn guard(&mut self, robot: &crate::types::Pose2, start: Command, cmd: Command) -> Command {
         self.diag.unguarded_v = cmd.v;
-        let g = &self.cfg.guard;
+        let mut g = self.cfg.guard;
         if !g.enabled || !cmd.v.is_finite() {
             return cmd;
         }
+        // The person's position uncertainty, from the detections' estimated noise.
+        if let Some(sigma) = self.noise {
+            let extra = g.noise_sigmas * sigma;
+            if extra.is_finite() && extra > 0.0 {
+                g.margin += extra;
+            }
+        }
+        self.diag.guard_margin = g.margin;
+        let g = &g;
         let checked = crate::guard::limit_command(
             g,
             robot,
@@ -306,6 +320,7 @@ impl Planner {
         self.diag.candidates_evaluated = 0;
         self.diag.steps = 0;
         self.diag.guard_limit = f32::INFINITY;
+        self.diag.guard_margin = 0.0;
         self.diag.unguarded_v = 0.0;
         self.diag.sensor_covered = false;
         self.diag.blind_hold = false;
@@ -333,7 +348,7 @@ impl Planner {
         self.diag.tracks = self
             .tracks
             .update(obs.time, obs.people, robot, obs.target_id);
-        let noise = if cfg.predict.auto_smooth > 0.0 {
+        let noise = if cfg.predict.auto_smooth > 0.0 || cfg.guard.noise_sigmas > 0.0 {
             use crate::predict::noise;
             let now = noise::pooled_noise(&self.tracks, cfg.predict.history);
             self.noise = noise::running(self.noise, now, cfg.dt());

@@ -22,18 +22,22 @@ impl Rng {
 /// What one run saw, cycle by cycle.
 struct Run {
     noise: Vec<Option<f32>>,
+    /// The guard's standstill clearance, m (0 when it did not run).
+    guard_margin: Vec<f32>,
     smoothed: Vec<bool>,
     /// The target's predicted velocity error, m/s (it walks +x at 1 m/s).
     target_velocity_error: Vec<f32>,
 }
 
 /// 80 cycles: the target (id 1) walks +x at 1 m/s 2 m ahead of a standing robot, six
-/// people walk straight lines around it; every detection has per-axis noise `sigma`.
+/// people walk straight lines around it and one stands 1.2 m ahead on its left; every
+/// detection has per-axis noise `sigma`.
 fn run(cfg: PlannerConfig, sigma: f32, seed: u64) -> Run {
     let mut p = Box::new(Planner::new(cfg).unwrap());
     let mut rng = Rng(seed);
     let mut r = Run {
         noise: Vec::new(),
+        guard_margin: Vec::new(),
         smoothed: Vec::new(),
         target_velocity_error: Vec::new(),
     };
@@ -48,6 +52,7 @@ fn run(cfg: PlannerConfig, sigma: f32, seed: u64) -> Run {
                 3.0 - a + a.sin() * 0.8 * s,
             ));
         }
+        people.push(PersonObs::new(30, 1.2, 0.45));
         for o in &mut people {
             o.x += sigma * rng.gauss();
             o.y += sigma * rng.gauss();
@@ -61,6 +66,7 @@ fn run(cfg: PlannerConfig, sigma: f32, seed: u64) -> Run {
         });
         let d = p.diagnostics();
         r.noise.push(d.noise);
+        r.guard_margin.push(d.guard_margin);
         r.smoothed.push(d.smoothed);
         let preds = p.predictions();
         let t = preds.target().map(|i| preds[i].velocity);
@@ -134,4 +140,34 @@ fn smoothing_lowers_the_velocity_error_under_noise() {
     let (off, on) = (rms(&off), rms(&on));
     println!("target velocity RMS error: end points {off:.3} m/s, auto-smoothed {on:.3} m/s");
     assert!(on < 0.9 * off, "end points {off}, smoothed {on}");
+}
+
+#[test]
+fn the_guard_keeps_more_clearance_from_noisy_detections() {
+    // `guard.noise_sigmas` 2: the clearance is the margin plus twice the estimated noise.
+    let mut grown = auto();
+    grown.guard.noise_sigmas = 2.0;
+    let base = grown.guard.margin;
+    let r = run(grown, 0.1, 3);
+    for (k, (m, n)) in r.guard_margin.iter().zip(&r.noise).enumerate().skip(10) {
+        let n = n.expect("noise known after cycle 5");
+        if *m > 0.0 {
+            assert!(
+                (m - (base + 2.0 * n)).abs() < 1e-5,
+                "cycle {k}: {m} vs σ̂ {n}"
+            );
+            assert!((0.22..0.38).contains(m), "cycle {k}: {m}");
+        }
+    }
+    assert!(r.guard_margin.iter().filter(|m| **m > 0.0).count() > 40);
+    // Exact detections add (nearly) nothing; the switch off adds nothing at all.
+    let mut exact = PlannerConfig::default();
+    exact.guard.noise_sigmas = 2.0;
+    let r = run(exact, 0.0, 3);
+    assert!(r
+        .guard_margin
+        .iter()
+        .all(|m| *m == 0.0 || (*m - base).abs() < 2e-3));
+    let r = run(PlannerConfig::default(), 0.1, 3);
+    assert!(r.guard_margin.iter().all(|m| *m == 0.0 || *m == base));
 }
