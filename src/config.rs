@@ -226,14 +226,19 @@ pub struct PredictConfig {
     /// (`predict::cvm::shrink`; not in the paper; 0 = off, as with exact detections). Used by
     /// the `end_points` and `least_squares` estimators; `kalman` has its own `position_noise`.
     pub position_noise: f32,
-    /// Detector noise above which predictions are smoothed, m (not in the paper; 0 = off):
+    /// Detector noise above which predictions are smoothed, m (default 0.05; not in the
+    /// paper; 0 = off):
     /// each cycle the detections' position noise is estimated from the tracks themselves
     /// (`predict::noise::pooled_noise`, the median residual of straight-line fits, averaged
     /// over cycles with a 2 s time constant); when it is at least this, velocities and start positions come from the constant-velocity
     /// Kalman filter with that noise as its `position_noise` (its other noise parameters
     /// those of `velocity = "kalman"` when set, else the defaults) and `smooth_position`;
     /// below it, or when too few tracks are long enough to tell, from `velocity` as
-    /// configured. For a perception host whose noise is not known in advance.
+    /// configured. For a perception host whose noise is not known in advance. The default
+    /// lies between the estimates seen with exact detections (Follow-Bench's tuning seed
+    /// 101: 99 % of cycles below 0.04 m; generated crowd scenes below 0.007 m) and with the
+    /// `noisy` detector's σ 0.1 m (all above 0.06 m); measured on the tuning data,
+    /// docs/benchmark.md.
     pub auto_smooth: f32,
     /// Interaction-aware correction of the predictions (people push each other and the
     /// robot apart, social-force style), push at contact in m/s²; 0 = off (plain CVM).
@@ -251,7 +256,7 @@ impl Default for PredictConfig {
             still_speed: 0.05,
             smooth_position: false,
             position_noise: 0.0,
-            auto_smooth: 0.0,
+            auto_smooth: 0.05,
             interaction: 0.0,
             interaction_range: 1.2,
         }

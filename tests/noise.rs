@@ -1,4 +1,4 @@
-//! `predict.auto_smooth`: the planner estimates the detector's noise from its own tracks
+//! `predict.auto_smooth` (default 0.05 m): the planner estimates the detector's noise from its own tracks
 //! and switches its predictions to the smoothing Kalman filter only when the detections
 //! are noisy.
 
@@ -76,9 +76,17 @@ fn run(cfg: PlannerConfig, sigma: f32, seed: u64) -> Run {
     r
 }
 
+/// The default: `auto_smooth` 0.05 m.
 fn auto() -> PlannerConfig {
+    let c = PlannerConfig::default();
+    assert_eq!(c.predict.auto_smooth, 0.05);
+    c
+}
+
+/// The switch off.
+fn off() -> PlannerConfig {
     let mut c = PlannerConfig::default();
-    c.predict.auto_smooth = 0.05;
+    c.predict.auto_smooth = 0.0;
     c
 }
 
@@ -121,8 +129,8 @@ fn a_noisy_detector_is_recognised_and_smoothed() {
 }
 
 #[test]
-fn the_switch_is_off_by_default_and_costs_nothing_then() {
-    let r = run(PlannerConfig::default(), 0.1, 7);
+fn with_the_switch_off_nothing_is_estimated() {
+    let r = run(off(), 0.1, 7);
     assert!(r.noise.iter().all(Option::is_none));
     assert!(r.smoothed.iter().all(|s| !s));
 }
@@ -134,7 +142,7 @@ fn smoothing_lowers_the_velocity_error_under_noise() {
     let mut off = Vec::new();
     let mut on = Vec::new();
     for seed in 1..=5 {
-        off.extend(run(PlannerConfig::default(), 0.1, seed).target_velocity_error[20..].to_vec());
+        off.extend(run(self::off(), 0.1, seed).target_velocity_error[20..].to_vec());
         on.extend(run(auto(), 0.1, seed).target_velocity_error[20..].to_vec());
     }
     let (off, on) = (rms(&off), rms(&on));
