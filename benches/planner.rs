@@ -59,6 +59,23 @@ fn criterion_benches(c: &mut Criterion) {
             black_box(out)
         })
     });
+    // The detector-noise estimate alone (`predict.auto_smooth`, `guard.noise_sigmas`): 31
+    // full tracks, the planner's 8-observation window.
+    let mut tracks = adap_rpf::predict::TrackTable::new();
+    let mut crowd = common::Crowd::new(PEDS, 7);
+    for _ in 0..10 {
+        let obs = crowd.observation();
+        tracks.update(obs.time, obs.people, obs.robot.position(), obs.target_id);
+        crowd.advance(adap_rpf::Command::ZERO);
+    }
+    c.bench_function("noise_estimate_31_tracks", |b| {
+        b.iter(|| {
+            black_box(adap_rpf::predict::noise::pooled_noise(
+                black_box(&tracks),
+                8,
+            ))
+        })
+    });
 }
 
 criterion_group! {
