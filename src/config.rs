@@ -233,8 +233,9 @@ pub struct PredictConfig {
     /// over cycles with a 2 s time constant); when it is at least this, velocities and start positions come from the constant-velocity
     /// Kalman filter with that noise as its `position_noise` (its other noise parameters
     /// those of `velocity = "kalman"` when set, else the defaults) and `smooth_position`;
-    /// below it, or when too few tracks are long enough to tell, from `velocity` as
-    /// configured. For a perception host whose noise is not known in advance. The default
+    /// below it, or before any cycle had 3 tracks of 6+ observations to tell (a robot
+    /// following one person alone never has), from `velocity` as configured; the estimate
+    /// is kept through cycles with too few tracks. For a perception host whose noise is not known in advance. The default
     /// lies between the estimates seen with exact detections (Follow-Bench's tuning seed
     /// 101: 99 % of cycles below 0.04 m; generated crowd scenes below 0.007 m) and with the
     /// `noisy` detector's σ 0.1 m (all above 0.06 m); measured on the tuning data,

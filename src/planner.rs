@@ -77,11 +77,13 @@ pub struct Diagnostics {
     /// People predicted (target included).
     pub people: usize,
     /// The detections' position noise estimated from the tracks, m (the running mean of
-    /// `predict::noise::pooled_noise`, `predict::noise::running`; None when
-    /// `predict.auto_smooth` is off or no cycle yet had enough long tracks).
+    /// `predict::noise::pooled_noise`, `predict::noise::NoiseEstimate`; None when both
+    /// `predict.auto_smooth` and `guard.noise_sigmas` are off, or no cycle yet had enough
+    /// long tracks).
     pub noise: Option<f32>,
     /// `predict.auto_smooth` found the detections noisy this cycle and switched its
-    /// predictions to the smoothing Kalman filter.
+    /// predictions to the smoothing Kalman filter (the model used differs from the
+    /// configured one).
     pub smoothed: bool,
     /// MPPI counters (zero when MPPI did not run).
     pub mppi: MppiStats,
@@ -155,8 +157,9 @@ pub struct Planner {
     /// The last cycle whose scan was blind (someone over the sensor), for
     /// `guard.blind_hold_ms`.
     last_blind: Option<Instant>,
-    /// The running estimate of the detector's noise (`predict.auto_smooth`), m.
-    noise: Option<f32>,
+    /// The running estimate of the detector's noise (`predict.auto_smooth`,
+    /// `guard.noise_sigmas`).
+    noise: crate::predict::noise::NoiseEstimate,
 }
 
 impl Planner {
@@ -178,7 +181,7 @@ impl Planner {
             last_target: None,
             time_reversals: 0,
             last_blind: None,
-            noise: None,
+            noise: crate::predict::noise::NoiseEstimate::new(),
         })
     }
 
@@ -233,7 +236,7 @@ impl Planner {
         self.mppi.reset();
         self.last_time = None;
         self.last_blind = None;
-        self.noise = None;
+        self.noise = crate::predict::noise::NoiseEstimate::new();
     }
 
     fn finish(&mut self, command: Command, status: Status) -> Output {
@@ -264,7 +267,7 @@ impl Planner {
             return cmd;
         }
         // The person's position uncertainty, from the detections' estimated noise.
-        if let Some(sigma) = self.noise {
+        if let Some(sigma) = self.noise.get() {
             let extra = g.noise_sigmas * sigma;
             if extra.is_finite() && extra > 0.0 {
                 g.margin += extra;
@@ -349,16 +352,15 @@ impl Planner {
             .tracks
             .update(obs.time, obs.people, robot, obs.target_id);
         let noise = if cfg.predict.auto_smooth > 0.0 || cfg.guard.noise_sigmas > 0.0 {
-            use crate::predict::noise;
-            let now = noise::pooled_noise(&self.tracks, cfg.predict.history);
-            self.noise = noise::running(self.noise, now, cfg.dt());
-            self.noise
+            let now = crate::predict::noise::pooled_noise(&self.tracks, cfg.predict.history);
+            self.noise.update(now, obs.time)
         } else {
             None
         };
         self.diag.noise = noise;
-        let cvm = ConstantVelocity::from_config(&cfg).adapted(noise, cfg.predict.auto_smooth);
-        self.diag.smoothed = crate::predict::noisy(noise, cfg.predict.auto_smooth);
+        let base = ConstantVelocity::from_config(&cfg);
+        let cvm = base.adapted(noise, cfg.predict.auto_smooth);
+        self.diag.smoothed = cvm != base;
         self.preds
             .compute(&self.tracks, &cvm, obs.time, cfg.dt(), steps, obs.target_id);
         let interaction = crate::predict::interact::Interaction {

@@ -179,3 +179,78 @@ fn the_guard_keeps_more_clearance_from_noisy_detections() {
     let r = run(PlannerConfig::default(), 0.1, 3);
     assert!(r.guard_margin.iter().all(|m| *m == 0.0 || *m == base));
 }
+
+/// One observation at `ms` of the target and six walkers with per-axis noise `sigma`.
+fn noisy_scene(ms: i64, sigma: f32, rng: &mut Rng) -> Vec<PersonObs> {
+    let s = 0.001 * ms as f32;
+    let mut people = vec![PersonObs::new(1, 2.0 + s, 0.0)];
+    for i in 0..6u32 {
+        let a = i as f32;
+        people.push(PersonObs::new(
+            10 + i,
+            -3.0 + a + a.cos() * 0.8 * s,
+            3.0 - a,
+        ));
+    }
+    for o in &mut people {
+        o.x += sigma * rng.gauss();
+        o.y += sigma * rng.gauss();
+    }
+    people
+}
+
+fn observe(p: &mut Planner, ms: i64, people: &[PersonObs]) -> Option<f32> {
+    p.update(&Observation {
+        time: Instant::from_millis(ms),
+        robot: Pose2::new(0.0, 0.0, 0.0),
+        target_id: Some(1),
+        people,
+        map: None,
+    });
+    p.diagnostics().noise
+}
+
+#[test]
+fn the_estimate_is_forgotten_on_reset_and_kept_through_repeated_cycles() {
+    let mut rng = Rng(11);
+    let mut p = Box::new(Planner::new(auto()).unwrap());
+    let mut last = None;
+    for k in 0..30 {
+        last = observe(&mut p, k * 100, &noisy_scene(k * 100, 0.1, &mut rng));
+    }
+    let known = last.expect("estimated after 3 s");
+    // The same time again (the firmware's fallback cycle): the estimate does not move.
+    let again = observe(&mut p, 2900, &noisy_scene(2900, 0.5, &mut rng));
+    assert_eq!(again, Some(known));
+    // The clock runs backwards: the planner resets and the estimate is gone.
+    assert_eq!(
+        observe(&mut p, 1000, &noisy_scene(1000, 0.1, &mut rng)),
+        None
+    );
+    // An explicit reset too.
+    for k in 11..30 {
+        observe(&mut p, k * 100, &noisy_scene(k * 100, 0.1, &mut rng));
+    }
+    assert!(p.diagnostics().noise.is_some());
+    p.reset();
+    assert_eq!(
+        observe(&mut p, 3000, &noisy_scene(3000, 0.1, &mut rng)),
+        None
+    );
+}
+
+#[test]
+fn one_person_alone_gives_no_estimate() {
+    let mut rng = Rng(5);
+    let mut p = Box::new(Planner::new(auto()).unwrap());
+    for k in 0..40i64 {
+        let s = 0.1 * k as f32;
+        let o = [PersonObs::new(
+            1,
+            2.0 + s + 0.1 * rng.gauss(),
+            0.1 * rng.gauss(),
+        )];
+        assert_eq!(observe(&mut p, k * 100, &o), None);
+        assert!(!p.diagnostics().smoothed);
+    }
+}

@@ -6,7 +6,7 @@ use crate::types::{Instant, Vec2};
 
 /// Constant-velocity prediction: p(t + k·dt) = p(t) + k·dt·v (paper Sec. III-A), with v
 /// estimated from the track's timestamped history.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ConstantVelocity {
     /// How v is estimated.
     pub estimator: VelocityEstimator,

@@ -9,13 +9,23 @@
 //! ([`residual_variance`]). People who turn inflate their own estimate; the median over
 //! every track long enough ([`pooled_noise`]) is robust to a few of them, and is shared:
 //! the noise is the sensor's, not the person's; and since the sensor's noise does not
-//! change between cycles, the estimate used is a running mean of the cycles' ([`running`]).
+//! change between cycles, the estimate used is a running mean of the cycles'
+//! ([`NoiseEstimate`]).
+//!
+//! Limits: with fewer than [`MIN_TRACKS`] long tracks there is no estimate (a robot
+//! following one person alone cannot tell, and keeps whatever it last estimated); noise
+//! that a tracker upstream has already smoothed (errors correlated from one detection to
+//! the next) is estimated low; positions are `f32`, so far from the frame's origin their
+//! rounding counts as noise (exact straight walks 100 km out read 0.002 m): report people
+//! in a local frame. One cycle's value is capped at [`MAX_CYCLE_NOISE`], so that a
+//! localisation jump that moves every track at once raises the estimate only boundedly.
 //!
 //! Allocation-free: at most [`crate::capacity::MAX_PEOPLE`] values on the stack, sorted in
 //! place. Non-finite positions or times make a track not count.
 
 use super::{Track, TrackTable};
 use crate::capacity::MAX_PEOPLE;
+use crate::types::Instant;
 
 /// Fewest observations a track's window must hold to count (the line then has at least
 /// four degrees of freedom left for the noise).
@@ -23,6 +33,10 @@ pub const MIN_SAMPLES: usize = 6;
 
 /// Fewest counting tracks for a pooled estimate: with fewer the noise is unknown.
 pub const MIN_TRACKS: usize = 3;
+
+/// Largest value one cycle contributes, m: three times a poor people tracker's noise
+/// (0.05–0.15 m); more is not noise but a jump of every track at once (localisation).
+pub const MAX_CYCLE_NOISE: f32 = 0.3;
 
 /// Per-axis residual variance of the least-squares line through the newest `window`
 /// observations of `track` (both axes pooled), m²: RSS / (2(n − 2)). `None` with fewer
@@ -69,9 +83,20 @@ pub fn residual_variance(track: &Track, window: usize) -> Option<f32> {
     var.is_finite().then_some(var)
 }
 
+/// The median of χ²_k / k, k = 2(n − 2) the residual's degrees of freedom with `n`
+/// observations (Wilson–Hilferty: (1 − 2/(9k))³; 0.945 for n = 8): a track's
+/// [`residual_variance`] divided by it has the noise's variance as its median, so the
+/// median over tracks is not biased low.
+fn median_factor(n: usize) -> f32 {
+    let k = 2.0 * (n as f32 - 2.0);
+    let c = 1.0 - 2.0 / (9.0 * k);
+    c * c * c
+}
+
 /// The detector's position noise per axis, m: the square root of the median of
-/// [`residual_variance`] over every track of `table` that counts; `None` with fewer than
-/// [`MIN_TRACKS`] of them.
+/// [`residual_variance`] (each divided by its median factor) over every track of `table`
+/// that counts, at most [`MAX_CYCLE_NOISE`]; `None` with fewer than [`MIN_TRACKS`] of
+/// them.
 pub fn pooled_noise(table: &TrackTable, window: usize) -> Option<f32> {
     let mut v = [0.0f32; MAX_PEOPLE];
     let mut n = 0;
@@ -80,7 +105,7 @@ pub fn pooled_noise(table: &TrackTable, window: usize) -> Option<f32> {
             break;
         }
         if let Some(r) = residual_variance(track, window) {
-            v[n] = r;
+            v[n] = r / median_factor(track.len().min(window));
             n += 1;
         }
     }
@@ -95,32 +120,72 @@ pub fn pooled_noise(table: &TrackTable, window: usize) -> Option<f32> {
     } else {
         0.5 * (v[n / 2 - 1] + v[n / 2])
     };
-    Some(libm::sqrtf(median.max(0.0)))
+    Some(libm::sqrtf(median.max(0.0)).min(MAX_CYCLE_NOISE))
 }
 
-/// Time constant of the running estimate ([`running`]), s: the sensor's noise does not
-/// change from cycle to cycle, a crowd's turning people do, so a few cycles' spike of the
-/// pooled estimate (many people turning at once) is averaged away.
+/// Time constant of the running estimate ([`NoiseEstimate`]), s: the sensor's noise does
+/// not change from cycle to cycle, a crowd's turning people do, so a few cycles' spike of
+/// the pooled estimate (many people turning at once) is averaged away.
 pub const TIME_CONSTANT_S: f32 = 2.0;
 
-/// The running estimate of the detector's noise after a cycle `dt` s long whose pooled
-/// estimate was `now` ([`pooled_noise`]): exponentially smoothed, weight
-/// dt / [`TIME_CONSTANT_S`] (at most 1) on the new value; the first estimate as it is; kept
-/// through cycles without one. A non-finite `dt` or value changes nothing.
-pub fn running(previous: Option<f32>, now: Option<f32>, dt: f32) -> Option<f32> {
-    let Some(n) = now.filter(|n| n.is_finite()) else {
-        return previous;
-    };
-    match previous {
-        None => Some(n),
-        Some(e) => {
-            let w = dt / TIME_CONSTANT_S;
-            if w.is_finite() {
-                Some(e + w.clamp(0.0, 1.0) * (n - e))
-            } else {
-                Some(e)
+/// The running estimate of the detector's noise: the cycles' [`pooled_noise`] values,
+/// averaged with weight max(Δt / [`TIME_CONSTANT_S`], 1/count) on each new one, Δt the
+/// time since the previous one (so a repeated cycle with an unchanged time adds nothing,
+/// and the first values are a plain mean rather than the first taken whole). Kept through
+/// cycles without a value: a crowd that leaves does not reset it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NoiseEstimate {
+    value: Option<f32>,
+    at: Instant,
+    count: u16,
+}
+
+impl NoiseEstimate {
+    /// No estimate yet.
+    pub const fn new() -> Self {
+        Self {
+            value: None,
+            at: Instant::from_micros(0),
+            count: 0,
+        }
+    }
+
+    /// The estimate, m (None before the first value).
+    pub fn get(&self) -> Option<f32> {
+        self.value
+    }
+
+    /// Takes this cycle's pooled value `now` (None: nothing to learn) at `time`; returns
+    /// the estimate. A non-finite value, or a time not after the previous value's (a
+    /// repeated cycle), changes nothing.
+    pub fn update(&mut self, now: Option<f32>, time: Instant) -> Option<f32> {
+        let Some(n) = now.filter(|n| n.is_finite()) else {
+            return self.value;
+        };
+        match self.value {
+            None => {
+                self.value = Some(n);
+                self.count = 1;
+            }
+            Some(e) => {
+                if time <= self.at {
+                    return self.value;
+                }
+                self.count = self.count.saturating_add(1);
+                let w = (time.secs_since(self.at) / TIME_CONSTANT_S)
+                    .max(1.0 / f32::from(self.count))
+                    .min(1.0);
+                self.value = Some(e + w * (n - e));
             }
         }
+        self.at = time;
+        self.value
+    }
+}
+
+impl Default for NoiseEstimate {
+    fn default() -> Self {
+        Self::new()
     }
 }
 
@@ -179,24 +244,43 @@ mod tests {
 
     #[test]
     fn the_running_estimate_averages_spikes_and_keeps_through_gaps() {
-        assert_eq!(running(None, None, 0.1), None);
-        assert_eq!(running(None, Some(0.1), 0.1), Some(0.1));
-        assert_eq!(running(Some(0.1), None, 0.1), Some(0.1));
-        // dt / τ = 0.05 of the way to the new value.
-        let e = running(Some(0.0), Some(0.2), 0.1).unwrap();
-        assert!((e - 0.01).abs() < 1e-6, "{e}");
-        // A long cycle takes the new value.
-        assert_eq!(running(Some(0.0), Some(0.2), 5.0), Some(0.2));
+        let ms = Instant::from_millis;
+        let mut e = NoiseEstimate::new();
+        assert_eq!(e.update(None, ms(0)), None);
+        assert_eq!(e.update(Some(0.1), ms(100)), Some(0.1));
+        assert_eq!(e.update(None, ms(200)), Some(0.1));
+        // The second value weighs 1/2 (the mean so far), not 0.1 s / 2 s.
+        let v = e.update(Some(0.2), ms(300)).unwrap();
+        assert!((v - 0.15).abs() < 1e-6, "{v}");
+        // A repeated cycle at the same time adds nothing; an earlier time neither.
+        assert_eq!(e.update(Some(0.9), ms(300)), Some(v));
+        assert_eq!(e.update(Some(0.9), ms(100)), Some(v));
         for bad in [f32::NAN, f32::INFINITY] {
-            assert_eq!(running(Some(0.1), Some(bad), 0.1), Some(0.1));
-            assert_eq!(running(Some(0.1), Some(0.3), bad), Some(0.1));
+            assert_eq!(e.update(Some(bad), ms(400)), Some(v));
         }
-        // Three cycles of a 0.2 m spike over exact detections stay far below 0.05 m.
-        let mut e = Some(0.0);
-        for _ in 0..3 {
-            e = running(e, Some(0.2), 0.1);
+        // Once many values are in, a 0.1 s cycle weighs dt / τ = 0.05.
+        let mut e = NoiseEstimate::new();
+        for k in 0..40 {
+            e.update(Some(0.0), ms(k * 100));
         }
-        assert!(e.unwrap() < 0.03, "{e:?}");
+        let v = e.update(Some(0.2), ms(4000)).unwrap();
+        assert!((v - 0.01).abs() < 1e-6, "{v}");
+        // Three cycles of a spike over exact detections stay far below 0.05 m; a long
+        // cycle takes the new value whole.
+        e.update(Some(0.2), ms(4100));
+        let v = e.update(Some(0.2), ms(4200)).unwrap();
+        assert!(v < 0.03, "{v}");
+        assert_eq!(e.update(Some(0.2), ms(9000)), Some(0.2));
+    }
+
+    #[test]
+    fn one_cycle_is_capped_so_a_jump_of_every_track_stays_bounded() {
+        // Everyone jumps 100 m sideways for one frame mid-window.
+        let t = table_with(7, 10, |i, k| {
+            let jump = if k == 6 { 100.0 } else { 0.0 };
+            (i as f32 + 0.1 * k as f32 + jump, 0.5 * i as f32)
+        });
+        assert_eq!(pooled_noise(&t, 8), Some(MAX_CYCLE_NOISE));
     }
 
     #[test]

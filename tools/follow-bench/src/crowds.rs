@@ -384,7 +384,7 @@ struct PredictionProbe {
     /// detections' noise exactly as the planner does.
     auto_smooth: f32,
     history: usize,
-    noise: Option<f32>,
+    noise: adap_rpf::predict::noise::NoiseEstimate,
     dt: f32,
     steps: usize,
 }
@@ -399,7 +399,7 @@ impl PredictionProbe {
             cvm: ConstantVelocity::from_config(cfg),
             auto_smooth: cfg.predict.auto_smooth,
             history: cfg.predict.history,
-            noise: None,
+            noise: adap_rpf::predict::noise::NoiseEstimate::new(),
             dt: cfg.dt(),
             steps: cfg.horizon,
         }
@@ -417,12 +417,13 @@ impl PredictionProbe {
         robot: Vec2,
     ) -> (u32, f64, f64, u64) {
         let rep = self.tracks.update(time, people, robot, Some(TARGET_ID));
-        if self.auto_smooth > 0.0 {
-            use adap_rpf::predict::noise;
-            let now = noise::pooled_noise(&self.tracks, self.history);
-            self.noise = noise::running(self.noise, now, self.dt);
-        }
-        let cvm = self.cvm.adapted(self.noise, self.auto_smooth);
+        let noise = if self.auto_smooth > 0.0 {
+            let now = adap_rpf::predict::noise::pooled_noise(&self.tracks, self.history);
+            self.noise.update(now, time)
+        } else {
+            None
+        };
+        let cvm = self.cvm.adapted(noise, self.auto_smooth);
         self.preds.compute(
             &self.tracks,
             &cvm,

@@ -204,7 +204,7 @@ struct Tracker {
     steps: usize,
     heading: Option<f32>,
     /// The running detector-noise estimate (`predict.auto_smooth`), as the planner's.
-    noise: Option<f32>,
+    noise: adap_rpf::predict::noise::NoiseEstimate,
 }
 
 impl Tracker {
@@ -222,7 +222,7 @@ impl Tracker {
             goals: [Vec2::zeros(); MAX_HORIZON],
             steps: 0,
             heading: None,
-            noise: None,
+            noise: adap_rpf::predict::noise::NoiseEstimate::new(),
         }
     }
 
@@ -232,12 +232,13 @@ impl Tracker {
         self.tracks.update(i.time, i.people, robot, Some(TARGET_ID));
         // The planner's predictions, `predict.auto_smooth` included.
         let p = &self.cfg.predict;
-        if p.auto_smooth > 0.0 {
-            use adap_rpf::predict::noise;
-            let now = noise::pooled_noise(&self.tracks, p.history);
-            self.noise = noise::running(self.noise, now, self.cfg.dt());
-        }
-        let cvm = ConstantVelocity::from_config(&self.cfg).adapted(self.noise, p.auto_smooth);
+        let noise = if p.auto_smooth > 0.0 {
+            let now = adap_rpf::predict::noise::pooled_noise(&self.tracks, p.history);
+            self.noise.update(now, i.time)
+        } else {
+            None
+        };
+        let cvm = ConstantVelocity::from_config(&self.cfg).adapted(noise, p.auto_smooth);
         self.preds.compute(
             &self.tracks,
             &cvm,
