@@ -2,22 +2,8 @@
 //! and switches its predictions to the smoothing Kalman filter only when the detections
 //! are noisy.
 
+use adap_rpf::mppi::noise::SplitMix64;
 use adap_rpf::{Instant, Observation, PersonObs, Planner, PlannerConfig, Pose2};
-
-/// Seeded Gaussian numbers (xorshift + Box-Muller).
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        ((self.0 >> 40) as f32 + 0.5) / (1u64 << 24) as f32
-    }
-    fn gauss(&mut self) -> f32 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (2.0 * std::f32::consts::PI * v).cos()
-    }
-}
 
 /// What one run saw, cycle by cycle.
 struct Run {
@@ -29,12 +15,10 @@ struct Run {
     target_velocity_error: Vec<f32>,
 }
 
-/// 80 cycles: the target (id 1) walks +x at 1 m/s 2 m ahead of a standing robot, six
-/// people walk straight lines around it and one stands 1.2 m ahead on its left; every
-/// detection has per-axis noise `sigma`.
+/// 80 cycles of [`scene`] with detection noise `sigma`.
 fn run(cfg: PlannerConfig, sigma: f32, seed: u64) -> Run {
     let mut p = Box::new(Planner::new(cfg).unwrap());
-    let mut rng = Rng(seed);
+    let mut rng = SplitMix64::new(seed);
     let mut r = Run {
         noise: Vec::new(),
         guard_margin: Vec::new(),
@@ -42,28 +26,7 @@ fn run(cfg: PlannerConfig, sigma: f32, seed: u64) -> Run {
         target_velocity_error: Vec::new(),
     };
     for k in 0..80i64 {
-        let s = 0.1 * k as f32;
-        let mut people = vec![PersonObs::new(1, 2.0 + s, 0.0)];
-        for i in 0..6u32 {
-            let a = i as f32;
-            people.push(PersonObs::new(
-                10 + i,
-                -3.0 + a + a.cos() * 0.8 * s,
-                3.0 - a + a.sin() * 0.8 * s,
-            ));
-        }
-        people.push(PersonObs::new(30, 1.2, 0.45));
-        for o in &mut people {
-            o.x += sigma * rng.gauss();
-            o.y += sigma * rng.gauss();
-        }
-        p.update(&Observation {
-            time: Instant::from_millis(k * 100),
-            robot: Pose2::new(0.0, 0.0, 0.0),
-            target_id: Some(1),
-            people: &people,
-            map: None,
-        });
+        observe(&mut p, k * 100, &scene(k * 100, sigma, &mut rng));
         let d = p.diagnostics();
         r.noise.push(d.noise);
         r.guard_margin.push(d.guard_margin);
@@ -180,8 +143,10 @@ fn the_guard_keeps_more_clearance_from_noisy_detections() {
     assert!(r.guard_margin.iter().all(|m| *m == 0.0 || *m == base));
 }
 
-/// One observation at `ms` of the target and six walkers with per-axis noise `sigma`.
-fn noisy_scene(ms: i64, sigma: f32, rng: &mut Rng) -> Vec<PersonObs> {
+/// The scene at `ms`: the target (id 1) walks +x at 1 m/s from 2 m ahead of the robot,
+/// six people walk straight lines around it, one stands 1.2 m ahead on its left; every
+/// detection has per-axis noise `sigma`.
+fn scene(ms: i64, sigma: f32, rng: &mut SplitMix64) -> Vec<PersonObs> {
     let s = 0.001 * ms as f32;
     let mut people = vec![PersonObs::new(1, 2.0 + s, 0.0)];
     for i in 0..6u32 {
@@ -189,16 +154,19 @@ fn noisy_scene(ms: i64, sigma: f32, rng: &mut Rng) -> Vec<PersonObs> {
         people.push(PersonObs::new(
             10 + i,
             -3.0 + a + a.cos() * 0.8 * s,
-            3.0 - a,
+            3.0 - a + a.sin() * 0.8 * s,
         ));
     }
+    people.push(PersonObs::new(30, 1.2, 0.45));
     for o in &mut people {
-        o.x += sigma * rng.gauss();
-        o.y += sigma * rng.gauss();
+        o.x += sigma * rng.next_normal();
+        o.y += sigma * rng.next_normal();
     }
     people
 }
 
+/// One planning cycle at `ms` from a standing robot at the origin, following id 1; the
+/// cycle's noise estimate.
 fn observe(p: &mut Planner, ms: i64, people: &[PersonObs]) -> Option<f32> {
     p.update(&Observation {
         time: Instant::from_millis(ms),
@@ -212,43 +180,37 @@ fn observe(p: &mut Planner, ms: i64, people: &[PersonObs]) -> Option<f32> {
 
 #[test]
 fn the_estimate_is_forgotten_on_reset_and_kept_through_repeated_cycles() {
-    let mut rng = Rng(11);
+    let mut rng = SplitMix64::new(11);
     let mut p = Box::new(Planner::new(auto()).unwrap());
     let mut last = None;
     for k in 0..30 {
-        last = observe(&mut p, k * 100, &noisy_scene(k * 100, 0.1, &mut rng));
+        last = observe(&mut p, k * 100, &scene(k * 100, 0.1, &mut rng));
     }
     let known = last.expect("estimated after 3 s");
     // The same time again (the firmware's fallback cycle): the estimate does not move.
-    let again = observe(&mut p, 2900, &noisy_scene(2900, 0.5, &mut rng));
+    let again = observe(&mut p, 2900, &scene(2900, 0.5, &mut rng));
     assert_eq!(again, Some(known));
     // The clock runs backwards: the planner resets and the estimate is gone.
-    assert_eq!(
-        observe(&mut p, 1000, &noisy_scene(1000, 0.1, &mut rng)),
-        None
-    );
+    assert_eq!(observe(&mut p, 1000, &scene(1000, 0.1, &mut rng)), None);
     // An explicit reset too.
     for k in 11..30 {
-        observe(&mut p, k * 100, &noisy_scene(k * 100, 0.1, &mut rng));
+        observe(&mut p, k * 100, &scene(k * 100, 0.1, &mut rng));
     }
     assert!(p.diagnostics().noise.is_some());
     p.reset();
-    assert_eq!(
-        observe(&mut p, 3000, &noisy_scene(3000, 0.1, &mut rng)),
-        None
-    );
+    assert_eq!(observe(&mut p, 3000, &scene(3000, 0.1, &mut rng)), None);
 }
 
 #[test]
 fn one_person_alone_gives_no_estimate() {
-    let mut rng = Rng(5);
+    let mut rng = SplitMix64::new(5);
     let mut p = Box::new(Planner::new(auto()).unwrap());
     for k in 0..40i64 {
         let s = 0.1 * k as f32;
         let o = [PersonObs::new(
             1,
-            2.0 + s + 0.1 * rng.gauss(),
-            0.1 * rng.gauss(),
+            2.0 + s + 0.1 * rng.next_normal(),
+            0.1 * rng.next_normal(),
         )];
         assert_eq!(observe(&mut p, k * 100, &o), None);
         assert!(!p.diagnostics().smoothed);

@@ -34,6 +34,13 @@ impl SplitMix64 {
         ((self.next_u64() >> 11) as f64 + 0.5) * (1.0 / 9_007_199_254_740_992.0)
     }
 
+    /// A standard normal value (Box–Muller on two uniforms, the cosine branch): for tests
+    /// and tools that want seeded Gaussian errors; the control loop reads the bank.
+    pub fn next_normal(&mut self) -> f32 {
+        let (u1, u2) = (self.next_open01(), self.next_open01());
+        (libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(2.0 * core::f64::consts::PI * u2)) as f32
+    }
+
     /// A uniform index in 0..n (n > 0), by multiply-shift.
     pub fn below(&mut self, n: u32) -> u32 {
         (((self.next_u64() >> 32) * n as u64) >> 32) as u32

@@ -192,22 +192,8 @@ impl Default for NoiseEstimate {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mppi::noise::SplitMix64;
     use crate::types::{Instant, PersonObs, Vec2};
-
-    /// Deterministic Gaussian numbers (xorshift + Box-Muller).
-    struct Rng(u64);
-    impl Rng {
-        fn uniform(&mut self) -> f32 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            ((self.0 >> 40) as f32 + 0.5) / (1u64 << 24) as f32
-        }
-        fn gauss(&mut self) -> f32 {
-            let (u, v) = (self.uniform(), self.uniform());
-            libm::sqrtf(-2.0 * libm::logf(u)) * libm::cosf(2.0 * core::f32::consts::PI * v)
-        }
-    }
 
     /// `people` people observed every 0.1 s for `steps` cycles, person `i` at step `k` at
     /// `at(i, k)`.
@@ -231,13 +217,13 @@ mod tests {
 
     /// Walkers at 1 m/s in different directions with per-axis noise `sigma`.
     fn table(people: usize, steps: i64, sigma: f32, seed: u64) -> TrackTable {
-        let rng = core::cell::RefCell::new(Rng(seed));
+        let rng = core::cell::RefCell::new(SplitMix64::new(seed));
         table_with(people, steps, |i, k| {
             let (a, s) = (i as f32, 0.1 * k as f32);
             let mut r = rng.borrow_mut();
             (
-                3.0 + a + libm::cosf(a) * s + sigma * r.gauss(),
-                -2.0 + libm::sinf(a) * s + sigma * r.gauss(),
+                3.0 + a + libm::cosf(a) * s + sigma * r.next_normal(),
+                -2.0 + libm::sinf(a) * s + sigma * r.next_normal(),
             )
         })
     }
