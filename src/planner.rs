@@ -352,8 +352,8 @@ impl Planner {
             .tracks
             .update(obs.time, obs.people, robot, obs.target_id);
         let noise = if cfg.predict.auto_smooth > 0.0 || cfg.guard.noise_sigmas > 0.0 {
-            let now = crate::predict::noise::pooled_noise(&self.tracks, cfg.predict.history);
-            self.noise.update(now, obs.time)
+            self.noise
+                .observe(&self.tracks, cfg.predict.history, obs.time)
         } else {
             None
         };

@@ -48,7 +48,7 @@ pub fn shrink(estimate_variance: f32) -> f32 {
 /// Whether detections whose noise is estimated at `noise` m count as noisy for a
 /// switching threshold `threshold` (`PredictConfig::auto_smooth`): a finite estimate of at
 /// least a positive threshold.
-pub fn noisy(noise: Option<f32>, threshold: f32) -> bool {
+fn noisy(noise: Option<f32>, threshold: f32) -> bool {
     noise.is_some_and(|s| threshold > 0.0 && s.is_finite() && s >= threshold)
 }
 

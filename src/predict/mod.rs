@@ -14,7 +14,7 @@ pub mod kalman;
 pub mod noise;
 mod tracks;
 
-pub use cvm::{noisy, ConstantVelocity};
+pub use cvm::ConstantVelocity;
 pub use tracks::{Track, TrackSample, TrackStats, TrackTable, UpdateReport};
 
 use crate::capacity::{MAX_HORIZON, MAX_PEOPLE};

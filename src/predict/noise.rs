@@ -183,6 +183,14 @@ impl NoiseEstimate {
     }
 }
 
+impl NoiseEstimate {
+    /// This cycle's [`pooled_noise`] of `table` over `window` observations, taken at `time`
+    /// ([`NoiseEstimate::update`]); returns the estimate.
+    pub fn observe(&mut self, table: &TrackTable, window: usize, time: Instant) -> Option<f32> {
+        self.update(pooled_noise(table, window), time)
+    }
+}
+
 impl Default for NoiseEstimate {
     fn default() -> Self {
         Self::new()

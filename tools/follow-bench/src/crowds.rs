@@ -418,8 +418,7 @@ impl PredictionProbe {
     ) -> (u32, f64, f64, u64) {
         let rep = self.tracks.update(time, people, robot, Some(TARGET_ID));
         let noise = if self.auto_smooth > 0.0 {
-            let now = adap_rpf::predict::noise::pooled_noise(&self.tracks, self.history);
-            self.noise.update(now, time)
+            self.noise.observe(&self.tracks, self.history, time)
         } else {
             None
         };

@@ -233,8 +233,7 @@ impl Tracker {
         // The planner's predictions, `predict.auto_smooth` included.
         let p = &self.cfg.predict;
         let noise = if p.auto_smooth > 0.0 {
-            let now = adap_rpf::predict::noise::pooled_noise(&self.tracks, p.history);
-            self.noise.update(now, i.time)
+            self.noise.observe(&self.tracks, p.history, i.time)
         } else {
             None
         };
