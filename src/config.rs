@@ -241,6 +241,16 @@ pub struct PredictConfig {
     /// `noisy` detector's σ 0.1 m (all above 0.06 m); measured on the tuning data,
     /// docs/benchmark.md.
     pub auto_smooth: f32,
+    /// Use the velocity the perception stack reports with an observation
+    /// (`PersonObs::velocity`, the wire's optional `velocity`) instead of estimating it
+    /// from the track's history, when one is reported (not finite: ignored and counted).
+    /// The benchmark's observation gives exact velocities and the paper's planner uses
+    /// them; a person seen for the first time then has a velocity at once instead of
+    /// reading as standing. Off: reported velocities are ignored (for a tracker whose
+    /// velocities are poorer than the planner's own estimate). On by default, chosen on
+    /// the tuning data (docs/benchmark.md, "Velocities as the sensor reports them"); a
+    /// perception host that sends no velocities is unaffected.
+    pub reported_velocity: bool,
     /// Interaction-aware correction of the predictions (people push each other and the
     /// robot apart, social-force style), push at contact in m/s²; 0 = off (plain CVM).
     pub interaction: f32,
@@ -258,6 +268,7 @@ impl Default for PredictConfig {
             smooth_position: false,
             position_noise: 0.0,
             auto_smooth: 0.05,
+            reported_velocity: true,
             interaction: 0.0,
             interaction_range: 1.2,
         }
@@ -746,8 +757,10 @@ impl PlannerConfig {
         c.limits.v_min = 0.0;
         c.guard.enabled = false;
         // The reference keeps every track ever seen and predicts it from its last
-        // observation with its velocity (a lost target stays frozen where it was last
-        // seen): no search, no growth, no age limit, no extrapolation of the lag.
+        // observation with the velocity the simulator gave with it (a lost target stays
+        // frozen where it was last seen): reported velocities, no search, no growth, no
+        // age limit, no extrapolation of the lag.
+        c.predict.reported_velocity = true;
         c.predict.max_unseen_ms = Millis::from_secs(3600);
         c.predict.position_noise = 0.0;
         c.predict.auto_smooth = 0.0;

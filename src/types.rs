@@ -146,17 +146,40 @@ pub struct PersonObs {
     pub x: f32,
     /// Position in the world frame, metres.
     pub y: f32,
+    /// Velocity in the world frame, m/s, when the perception stack reports one (its
+    /// tracker's estimate, or the simulator's exact value); `None`: the planner estimates
+    /// it from the track's history. Used when `predict.reported_velocity` is on; a
+    /// non-finite value is ignored and counted (`UpdateReport::velocity_ignored`).
+    pub velocity: Option<[f32; 2]>,
 }
 
 impl PersonObs {
-    /// A person observation.
+    /// A person observation, position only.
     pub const fn new(id: u32, x: f32, y: f32) -> Self {
-        Self { id, x, y }
+        Self {
+            id,
+            x,
+            y,
+            velocity: None,
+        }
+    }
+
+    /// The same observation with a reported velocity (vx, vy), m/s.
+    pub const fn with_velocity(mut self, vx: f32, vy: f32) -> Self {
+        self.velocity = Some([vx, vy]);
+        self
     }
 
     /// The position.
     pub fn position(&self) -> Vec2 {
         Vec2::new(self.x, self.y)
+    }
+
+    /// The reported velocity when there is one and both components are finite.
+    pub fn reported_velocity(&self) -> Option<Vec2> {
+        self.velocity
+            .filter(|v| v[0].is_finite() && v[1].is_finite())
+            .map(|v| Vec2::new(v[0], v[1]))
     }
 }
 

@@ -272,6 +272,41 @@ fn non_finite_values() {
     assert_eq!(out.status, Status::InvalidInput);
 }
 
+/// Reported velocities that are not finite or absurdly fast (`predict.reported_velocity`
+/// on): a NaN or infinite one is ignored and counted, the position kept and the velocity
+/// estimated from the history instead; a 1000 m/s one is clamped to the model's speed
+/// limit. The target is followed throughout.
+#[test]
+fn non_finite_and_absurd_reported_velocities() {
+    let mut p = planner();
+    assert!(PlannerConfig::default().predict.reported_velocity);
+    for k in 0..10 {
+        let t = 0.1 * k as f32;
+        let people = [
+            PersonObs::new(1, 2.0 + t, 0.0).with_velocity(f32::NAN, 0.0),
+            PersonObs::new(2, 4.0, 2.0 - t).with_velocity(0.0, f32::NEG_INFINITY),
+            PersonObs::new(3, 5.0, -2.0).with_velocity(1000.0, 0.0),
+        ];
+        let out = p.update(&obs(
+            k as i64 * 100,
+            Pose2::default(),
+            Some(1),
+            &people,
+            None,
+        ));
+        assert!(matches!(out.status, Status::Following), "{:?}", out.status);
+    }
+    assert_eq!(p.diagnostics().tracks.velocity_ignored, 2, "two a cycle");
+    let total = p.tracks().stats();
+    assert_eq!(total.velocity_ignored, 20);
+    assert_eq!(total.dropped_invalid, 0, "their positions are kept");
+    let pr = p.predictions();
+    let v = |id: u32| pr.iter().find(|q| q.id == id).unwrap().velocity;
+    assert!((v(1) - Vec2::new(1.0, 0.0)).norm() < 1e-3, "{:?}", v(1));
+    assert!((v(2) - Vec2::new(0.0, -1.0)).norm() < 1e-3, "{:?}", v(2));
+    assert!(v(3).norm() <= 5.0 + 1e-3 && v(3).x > 4.9, "{:?}", v(3));
+}
+
 /// Time steps of 0, +100, −50, 0, +100 and −1000 ms: every step back is counted and resets
 /// the track table (so the observation after it is accepted), an observation at the same
 /// time as the last adds nothing (both people dropped as stale), and the target stays

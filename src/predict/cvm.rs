@@ -23,6 +23,10 @@ pub struct ConstantVelocity {
     /// Standard deviation of a detected position, m: the end-point and least-squares
     /// estimates are shrunk toward standing still by [`shrink`] (0 = off, the paper).
     pub position_noise: f32,
+    /// Use the velocity reported with a track's newest observation, when there is one,
+    /// instead of estimating it from the history (the benchmark's reference planner does:
+    /// it is told exact velocities).
+    pub reported_velocity: bool,
 }
 
 /// The prior spread of a person's velocity per axis, m/s: someone walking at about
@@ -62,7 +66,15 @@ impl ConstantVelocity {
             max_extrapolation_s: f32::INFINITY,
             smooth_position: false,
             position_noise: 0.0,
+            reported_velocity: false,
         }
+    }
+
+    /// The same model, using reported velocities when `on` (see
+    /// [`ConstantVelocity::reported_velocity`]).
+    pub const fn with_reported_velocity(mut self, on: bool) -> Self {
+        self.reported_velocity = on;
+        self
     }
 
     /// The same model, shrinking young tracks' velocities for detections of standard
@@ -79,6 +91,7 @@ impl ConstantVelocity {
             .with_max_extrapolation(cfg.occlusion.max_extrapolation_ms.as_secs_f32())
             .with_smoothing(cfg.predict.smooth_position)
             .with_position_noise(cfg.predict.position_noise)
+            .with_reported_velocity(cfg.predict.reported_velocity)
     }
 
     /// The model for detections whose noise is estimated at `noise` m (see
@@ -144,8 +157,14 @@ impl ConstantVelocity {
         self
     }
 
-    /// The velocity estimate of `track`, m/s; zero with fewer than two usable observations.
+    /// The velocity of `track`, m/s: the reported one (with
+    /// [`ConstantVelocity::reported_velocity`] on and one reported with the newest
+    /// observation), else the estimate from the history; zero with fewer than two usable
+    /// observations. Clamped to [`ConstantVelocity::max_speed`] either way.
     pub fn velocity(&self, track: &Track) -> Vec2 {
+        if let Some(v) = track.reported_velocity().filter(|_| self.reported_velocity) {
+            return clamp_speed(v, self.max_speed);
+        }
         let n = track.len().min(self.window.max(2));
         if n < 2 {
             return Vec2::zeros();
@@ -171,14 +190,19 @@ impl ConstantVelocity {
                 kalman::filter(track, self.window.max(2), &noise).map_or(Vec2::zeros(), |e| e.vel)
             }
         };
-        let speed = v.norm();
-        if !speed.is_finite() {
-            Vec2::zeros()
-        } else if speed > self.max_speed {
-            v * (self.max_speed / speed)
-        } else {
-            v
-        }
+        clamp_speed(v, self.max_speed)
+    }
+}
+
+/// `v` with its speed limited to `max_speed` (zero when not finite).
+fn clamp_speed(v: Vec2, max_speed: f32) -> Vec2 {
+    let speed = v.norm();
+    if !speed.is_finite() {
+        Vec2::zeros()
+    } else if speed > max_speed {
+        v * (max_speed / speed)
+    } else {
+        v
     }
 }
 
@@ -211,6 +235,10 @@ fn least_squares_spread(track: &Track, first: usize) -> (Vec2, f32) {
 }
 
 impl Predictor for ConstantVelocity {
+    fn velocity_known(&self, track: &Track) -> bool {
+        track.len() >= 2 || (self.reported_velocity && track.reported_velocity().is_some())
+    }
+
     fn predict(
         &self,
         track: &Track,
@@ -299,6 +327,47 @@ mod tests {
                 ..own
             })
         );
+    }
+
+    #[test]
+    fn a_reported_velocity_is_used_when_switched_on_only() {
+        let mut table = TrackTable::new();
+        walk(&mut table, 8, 1.0, 0.0); // estimated 1 m/s along +x
+        let now = Instant::from_millis(800);
+        let seen = [
+            PersonObs::new(7, 1.8, 2.0).with_velocity(0.0, 0.5),
+            PersonObs::new(8, 4.0, 4.0).with_velocity(-9.0, 0.0),
+        ];
+        table.update(now, &seen, Vec2::zeros(), None);
+        let off = ConstantVelocity::new(VelocityEstimator::EndPoints, 8);
+        let on = off.with_reported_velocity(true);
+        let walker = table.get(7).unwrap();
+        assert!((off.velocity(walker) - Vec2::new(1.0, 0.0)).norm() < 1e-4);
+        assert_eq!(on.velocity(walker), Vec2::new(0.0, 0.5));
+        let mut out = [Vec2::zeros(); 3];
+        let v = on.predict(walker, now, 0.1, 2, &mut out);
+        assert_eq!(v, Vec2::new(0.0, 0.5));
+        assert!((out[2] - Vec2::new(1.8, 2.1)).norm() < 1e-5, "{:?}", out[2]);
+        // A new track: one observation, so no estimate, but its reported velocity (clamped
+        // to max_speed) is known at once.
+        let new = table.get(8).unwrap();
+        assert!(!off.velocity_known(new) && off.velocity(new) == Vec2::zeros());
+        assert!(on.velocity_known(new));
+        assert_eq!(on.velocity(new), Vec2::new(-on.max_speed, 0.0));
+        // The next observation comes without one: the history's estimate again.
+        table.update(
+            Instant::from_millis(900),
+            &[PersonObs::new(7, 1.9, 2.0)],
+            Vec2::zeros(),
+            None,
+        );
+        let walker = table.get(7).unwrap();
+        assert!((on.velocity(walker) - Vec2::new(1.0, 0.0)).norm() < 1e-3);
+        // The planner's model takes the switch from the configuration.
+        let mut cfg = crate::config::PlannerConfig::default();
+        assert!(ConstantVelocity::from_config(&cfg).reported_velocity);
+        cfg.predict.reported_velocity = false;
+        assert!(!ConstantVelocity::from_config(&cfg).reported_velocity);
     }
 
     #[test]

@@ -28,6 +28,13 @@ pub trait Predictor {
     /// Fills the predicted positions of `track`.
     fn predict(&self, track: &Track, now: Instant, dt: f32, steps: usize, out: &mut [Vec2])
         -> Vec2;
+
+    /// Whether the velocity [`Predictor::predict`] uses for `track` is measured rather than
+    /// zero for want of data (default: the track has the two observations a velocity
+    /// needs).
+    fn velocity_known(&self, track: &Track) -> bool {
+        track.len() >= 2
+    }
 }
 
 /// One tracked person's predicted future, as [`Predictions::compute`] made it.
@@ -41,8 +48,9 @@ pub struct Prediction {
     pub seen: bool,
     /// Seconds since last seen (0 when seen now).
     pub unseen_s: f32,
-    /// The track has the two observations a velocity needs (false: seen once, now or
-    /// before; its `velocity` is zero for want of data, not measured).
+    /// The velocity is measured: the track has the two observations a velocity needs, or
+    /// (with `predict.reported_velocity`) a reported one (false: seen once, now or before,
+    /// without a velocity; its `velocity` is zero for want of data, not measured).
     pub velocity_known: bool,
     /// Predicted positions: `path[k]` at `now + k·dt` (`k = 0` is now), valid for
     /// `k ≤` [`Predictions::steps`].
@@ -111,7 +119,7 @@ impl Predictions {
             p.id = track.id();
             p.seen = track.last_seen() == now;
             p.unseen_s = now.secs_since(track.last_seen()).max(0.0);
-            p.velocity_known = track.len() >= 2;
+            p.velocity_known = predictor.velocity_known(track);
             p.velocity = predictor.predict(track, now, dt, steps, &mut p.path);
             if Some(track.id()) == target_id {
                 self.target = Some(i);

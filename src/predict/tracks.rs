@@ -12,18 +12,24 @@ pub struct TrackSample {
     pub pos: Vec2,
 }
 
-/// One person's FIFO history (the newest [`HISTORY`] observations, never empty).
+/// One person's FIFO history (the newest [`HISTORY`] observations, never empty) and the
+/// velocity reported with the newest one, if any.
 #[derive(Debug, Clone)]
 pub struct Track {
     id: u32,
     history: heapless::HistoryBuf<TrackSample, HISTORY>,
+    reported: Option<Vec2>,
 }
 
 impl Track {
-    fn new(id: u32, first: TrackSample) -> Self {
+    fn new(id: u32, first: TrackSample, reported: Option<Vec2>) -> Self {
         let mut history = heapless::HistoryBuf::new();
         history.write(first);
-        Self { id, history }
+        Self {
+            id,
+            history,
+            reported,
+        }
     }
 
     /// The track id.
@@ -73,8 +79,16 @@ impl Track {
         self.newest().time
     }
 
-    fn push(&mut self, s: TrackSample) {
+    /// The velocity the perception stack reported with the newest observation (finite;
+    /// `None` when that observation came without one).
+    #[inline]
+    pub fn reported_velocity(&self) -> Option<Vec2> {
+        self.reported
+    }
+
+    fn push(&mut self, s: TrackSample, reported: Option<Vec2>) {
         self.history.write(s);
+        self.reported = reported;
     }
 }
 
@@ -93,6 +107,9 @@ pub struct UpdateReport {
     pub dropped_stale: u32,
     /// Tracks removed because they were unseen for longer than the age limit.
     pub expired: u32,
+    /// Observations kept whose reported velocity was not finite (the velocity is ignored:
+    /// the track's history gives it).
+    pub velocity_ignored: u32,
 }
 
 /// Running totals of every [`UpdateReport`].
@@ -107,6 +124,7 @@ impl UpdateReport {
         dropped_invalid: 0,
         dropped_stale: 0,
         expired: 0,
+        velocity_ignored: 0,
     };
 
     fn add(&mut self, o: &UpdateReport) {
@@ -116,6 +134,7 @@ impl UpdateReport {
         self.dropped_invalid = self.dropped_invalid.saturating_add(o.dropped_invalid);
         self.dropped_stale = self.dropped_stale.saturating_add(o.dropped_stale);
         self.expired = self.expired.saturating_add(o.expired);
+        self.velocity_ignored = self.velocity_ignored.saturating_add(o.velocity_ignored);
     }
 }
 
@@ -268,16 +287,20 @@ impl TrackTable {
                 time,
                 pos: p.position(),
             };
+            let reported = p.reported_velocity();
+            let ignored = u32::from(p.velocity.is_some() && reported.is_none());
             if let Some(t) = self.tracks.iter_mut().find(|t| t.id == p.id) {
                 if time > t.last_seen() {
-                    t.push(s);
+                    t.push(s, reported);
                     rep.accepted += 1;
+                    rep.velocity_ignored += ignored;
                 } else {
                     rep.dropped_stale += 1;
                 }
                 continue;
             }
-            let track = Track::new(p.id, s);
+            rep.velocity_ignored += ignored;
+            let track = Track::new(p.id, s, reported);
             if let Err(track) = self.tracks.push(track) {
                 // Full of tracks: evict the one unseen the longest, if not seen now.
                 let victim = self
@@ -371,6 +394,45 @@ mod tests {
         assert_eq!(r.dropped_stale, 1);
         assert_eq!(t.get(1).unwrap().len(), 1);
         assert_eq!(t.stats().dropped_invalid, 2);
+    }
+
+    #[test]
+    fn the_newest_reported_velocity_is_kept_and_a_non_finite_one_ignored() {
+        let mut t = TrackTable::new();
+        let at = Instant::from_millis;
+        let p = [
+            PersonObs::new(1, 0.0, 0.0).with_velocity(1.0, -0.5),
+            PersonObs::new(2, 1.0, 0.0).with_velocity(f32::NAN, 0.0),
+            PersonObs::new(3, 2.0, 0.0),
+        ];
+        let r = t.update(at(0), &p, Vec2::zeros(), None);
+        assert_eq!((r.accepted, r.velocity_ignored), (3, 1));
+        assert_eq!(
+            t.get(1).unwrap().reported_velocity(),
+            Some(Vec2::new(1.0, -0.5))
+        );
+        assert_eq!(t.get(2).unwrap().reported_velocity(), None, "NaN ignored");
+        assert_eq!(t.get(3).unwrap().reported_velocity(), None);
+        // A later observation without a velocity clears it (it belonged to the old one);
+        // an infinite one is ignored and counted too, the position kept.
+        let p = [
+            PersonObs::new(1, 0.1, 0.0),
+            PersonObs::new(3, 2.0, 0.1).with_velocity(0.0, f32::INFINITY),
+        ];
+        let r = t.update(at(100), &p, Vec2::zeros(), None);
+        assert_eq!((r.accepted, r.velocity_ignored), (2, 1));
+        assert_eq!(t.get(1).unwrap().reported_velocity(), None);
+        assert_eq!(t.get(3).unwrap().newest().pos.y, 0.1);
+        assert_eq!(t.stats().velocity_ignored, 2);
+        // A stale observation changes nothing, its velocity neither.
+        let r = t.update(
+            at(50),
+            &[PersonObs::new(1, 9.0, 9.0).with_velocity(3.0, 3.0)],
+            Vec2::zeros(),
+            None,
+        );
+        assert_eq!(r.dropped_stale, 1);
+        assert_eq!(t.get(1).unwrap().reported_velocity(), None);
     }
 
     #[test]

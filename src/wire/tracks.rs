@@ -15,8 +15,9 @@ pub struct WireTrack {
     pub x: f32,
     /// Position y in the tracking frame, metres.
     pub y: f32,
-    /// Optional velocity (vx, vy), m/s. Validated; the planner estimates velocity from the
-    /// track history itself, so this is informational (telemetry, logs).
+    /// Optional velocity (vx, vy), m/s, the perception stack's estimate. Validated (finite);
+    /// given to the planner, which uses it with `predict.reported_velocity` on and else
+    /// estimates velocity from the track history itself.
     pub velocity: Option<[f32; 2]>,
     /// Optional detection confidence in [0, 1]; tracks below the configured minimum are
     /// not given to the planner.
@@ -100,7 +101,10 @@ impl TrackMsg {
         out.clear();
         for t in &self.tracks {
             if t.confidence.is_none_or(|c| c >= min_confidence) {
-                let _ = out.push(PersonObs::new(t.id, t.x, t.y));
+                let _ = out.push(PersonObs {
+                    velocity: t.velocity,
+                    ..PersonObs::new(t.id, t.x, t.y)
+                });
             }
         }
         out.len()
@@ -153,7 +157,12 @@ mod tests {
         let mut out = People::new();
         assert_eq!(m.people(0.5, &mut out), 1);
         assert_eq!(m.people(0.1, &mut out), 2);
-        assert_eq!(out[1], PersonObs::new(300, -1.0, 0.25));
+        // The velocity reaches the planner's observation.
+        assert_eq!(out[0], PersonObs::new(7, 3.0, 4.0));
+        assert_eq!(
+            out[1],
+            PersonObs::new(300, -1.0, 0.25).with_velocity(0.5, -0.5)
+        );
     }
 
     #[test]

@@ -193,10 +193,17 @@ fn observe(world: &World, observer: &mut Observer, force_target: bool, out: &mut
     );
 }
 
-/// The planner's view of the detections (ids and positions).
+/// The planner's view of the detections (ids, positions and the velocities the
+/// observation model reports: exact in `benchmark` and `oracle` mode, none when `noisy`).
 pub(crate) fn to_obs(dets: &[Detection]) -> Vec<PersonObs> {
     dets.iter()
-        .map(|d| PersonObs::new(d.id, d.pos.x as f32, d.pos.y as f32))
+        .map(|d| {
+            let o = PersonObs::new(d.id, d.pos.x as f32, d.pos.y as f32);
+            match d.vel {
+                Some(v) => o.with_velocity(v.x as f32, v.y as f32),
+                None => o,
+            }
+        })
         .collect()
 }
 
