@@ -6,8 +6,8 @@ In (ROS -> firmware, as authenticated UDP tracks datagrams through ``adap_rpf_se
 - ``odom`` (``nav_msgs/msg/Odometry``): the robot pose in the tracking frame (REP 105:
   ``odom``, child ``base_link``);
 - ``people`` (``visualization_msgs/msg/MarkerArray`` by default: marker id = track id, pose =
-  position), or any message type with a list of people having an id and a position, through
-  the ``people_*`` field-mapping parameters;
+  position), or any message type with a list of people having an id and a position (and
+  optionally a confidence and a velocity), through the ``people_*`` field-mapping parameters;
 - ``target_id`` (``std_msgs/msg/UInt32``) and the ``target_id`` parameter: whom to follow;
 - ``resume`` (``std_msgs/msg/String``, the operator's name; empty = the ``operator``
   parameter): the authenticated resume message of the safety case.
@@ -75,6 +75,8 @@ DEFAULTS = {
     "people_frame_field": "item.header.frame_id",
     "people_stamp_field": "item.header.stamp",
     "people_confidence_field": "",
+    "people_vx_field": "",
+    "people_vy_field": "",
     "marker_namespace": "",
 }
 
@@ -134,6 +136,19 @@ def to_tracking(robot, frame, x, y, tracking_frame, base_frame):
     return None
 
 
+def velocity_to_tracking(robot, frame, vx, vy, tracking_frame, base_frame):
+    """A person's velocity over the ground given in ``frame``'s axes, in the tracking frame's:
+    unchanged in the tracking frame, rotated by the robot's heading in its base frame (the
+    axes only: it is the person's own velocity, not relative to the moving robot); None
+    otherwise."""
+    if frame == tracking_frame:
+        return vx, vy
+    if frame == base_frame and robot is not None:
+        c, s = math.cos(robot[2]), math.sin(robot[2])
+        return c * vx - s * vy, s * vx + c * vy
+    return None
+
+
 def cost_color(total, scale):
     """Green (cost 0) to red (cost >= scale), as (r, g, b)."""
     f = 1.0 if not math.isfinite(total) else min(max(total / scale if scale > 0 else 1.0, 0.0), 1.0)
@@ -175,18 +190,23 @@ def chosen_candidate(candidates, point):
 
 
 class PeopleExtractor:
-    """Turns a people message into [(id, x, y, frame, stamp_ns, confidence)] through the
-    field mapping: ``list_field`` is the list of people in the message; id, x, y and
-    confidence are paths within one list element; frame and stamp are paths from the message,
-    or within the element when they start with ``item.``. Raises ValueError (its text a reason
-    from ``DROP_REASONS``) on bad input."""
+    """Turns a people message into [(id, x, y, frame, stamp_ns, confidence, velocity)]
+    through the field mapping: ``list_field`` is the list of people in the message; id, x, y,
+    confidence and the velocity's vx, vy are paths within one list element (confidence and
+    velocity optional: ``""`` gives None; vx and vy both or neither, else ValueError at
+    construction); frame and stamp are paths from the message, or within the element when
+    they start with ``item.``. Raises ValueError (its text a reason from ``DROP_REASONS``) on
+    bad input."""
 
     def __init__(self, list_field, id_field, x_field, y_field, frame_field, stamp_field,
-                 confidence_field="", marker_namespace=""):
+                 confidence_field="", marker_namespace="", vx_field="", vy_field=""):
         self.list_field, self.id_field = list_field, id_field
         self.x_field, self.y_field = x_field, y_field
         self.frame_field, self.stamp_field = frame_field, stamp_field
         self.confidence_field, self.ns = confidence_field, marker_namespace
+        if bool(vx_field) != bool(vy_field):
+            raise ValueError("people_vx_field and people_vy_field: both or neither")
+        self.vx_field, self.vy_field = vx_field, vy_field
 
     @staticmethod
     def _at(msg, item, path):
@@ -215,6 +235,8 @@ class PeopleExtractor:
                 st = stamp_ns(self._at(msg, item, self.stamp_field))
                 conf = (float(get_field(item, self.confidence_field))
                         if self.confidence_field else None)
+                vel = ((float(get_field(item, self.vx_field)),
+                        float(get_field(item, self.vy_field))) if self.vx_field else None)
             except (AttributeError, IndexError, TypeError, ValueError):
                 raise ValueError("bad_type")
             if pid is None:
@@ -223,7 +245,9 @@ class PeopleExtractor:
                 raise ValueError("non_finite")
             if conf is not None and not (math.isfinite(conf) and 0.0 <= conf <= 1.0):
                 raise ValueError("non_finite")
-            out.append((pid, x, y, frame, st, conf))
+            if vel is not None and not all(math.isfinite(v) for v in vel):
+                raise ValueError("non_finite")
+            out.append((pid, x, y, frame, st, conf, vel))
         return out
 
 
@@ -282,7 +306,8 @@ def main(argv=None):
                 p("people_list_field").value, p("people_id_field").value,
                 p("people_x_field").value, p("people_y_field").value,
                 p("people_frame_field").value, p("people_stamp_field").value,
-                p("people_confidence_field").value, p("marker_namespace").value)
+                p("people_confidence_field").value, p("marker_namespace").value,
+                p("people_vx_field").value, p("people_vy_field").value)
             pkg, _, name = p("people_type").value.replace("/msg/", "/").partition("/")
             people_cls = getattr(importlib.import_module(f"{pkg}.msg"), name)
             self.add_on_set_parameters_callback(self._on_params)
@@ -363,9 +388,12 @@ def main(argv=None):
             if self.robot is None or abs(st - self.robot_ns) > self.odom_skew_ns:
                 return self._drop("no_odometry")
             tracks = []
-            for pid, x, y, frame, _, conf in people:
+            for pid, x, y, frame, _, conf, vel in people:
                 xy = to_tracking(self.robot, frame, x, y, self.tracking_frame, self.base_frame)
-                tracks.append(wire.Track(pid, xy[0], xy[1], confidence=conf))
+                if vel is not None:
+                    vel = velocity_to_tracking(self.robot, frame, vel[0], vel[1],
+                                               self.tracking_frame, self.base_frame)
+                tracks.append(wire.Track(pid, xy[0], xy[1], velocity=vel, confidence=conf))
             if self.min_period_ns and now - self.last_send_wall < self.min_period_ns:
                 return self._drop("rate_limited")
             try:

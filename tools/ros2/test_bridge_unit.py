@@ -60,7 +60,7 @@ class FieldMapping(unittest.TestCase):
         ex = b.PeopleExtractor("markers", "id", "pose.position.x", "pose.position.y",
                                "item.header.frame_id", "item.header.stamp")
         got = ex(self.markers((7, "p", 0, 1.0, 2.0), (8, "p", 2, 0, 0), (9, "p", 3, 0, 0)))
-        self.assertEqual(got, [(7, 1.0, 2.0, "odom", 5, None)])   # DELETE, DELETEALL skipped
+        self.assertEqual(got, [(7, 1.0, 2.0, "odom", 5, None, None)])   # DELETE, DELETEALL skipped
         ns = b.PeopleExtractor("markers", "id", "pose.position.x", "pose.position.y",
                                "item.header.frame_id", "item.header.stamp", marker_namespace="p")
         self.assertEqual(len(ns(self.markers((7, "p", 0, 1, 2), (7, "label", 0, 1, 2)))), 1)
@@ -78,8 +78,8 @@ class FieldMapping(unittest.TestCase):
                             O(id="5", bbox=O(center=O(position=O(x=3.0, y=1.0))))])
         ex = b.PeopleExtractor("detections", "id", "bbox.center.position.x",
                                "bbox.center.position.y", "header.frame_id", "header.stamp")
-        self.assertEqual(ex(msg), [(4, 2.0, -1.0, "base_link", 9, None),
-                                   (5, 3.0, 1.0, "base_link", 9, None)])
+        self.assertEqual(ex(msg), [(4, 2.0, -1.0, "base_link", 9, None, None),
+                                   (5, 3.0, 1.0, "base_link", 9, None, None)])
         msg.detections[0].id = "person-4"
         with self.assertRaises(ValueError) as cm:
             ex(msg)
@@ -87,6 +87,35 @@ class FieldMapping(unittest.TestCase):
         with self.assertRaises(ValueError) as cm:
             b.PeopleExtractor("nothing", "id", "x", "y", "f", "s")(msg)
         self.assertEqual(str(cm.exception), "bad_type")
+
+    def test_velocity_fields(self):
+        # people_msgs/Person-like: position and velocity per person, header on the message
+        msg = O(header=O(frame_id="base_link", stamp=stamp(9)),
+                people=[O(name="4", position=O(x=2.0, y=-1.0), velocity=O(x=0.5, y=0.25))])
+        ex = b.PeopleExtractor("people", "name", "position.x", "position.y",
+                               "header.frame_id", "header.stamp",
+                               vx_field="velocity.x", vy_field="velocity.y")
+        self.assertEqual(ex(msg), [(4, 2.0, -1.0, "base_link", 9, None, (0.5, 0.25))])
+        msg.people[0].velocity.y = math.nan
+        with self.assertRaises(ValueError) as cm:
+            ex(msg)
+        self.assertEqual(str(cm.exception), "non_finite")
+        msg.people[0].velocity = None
+        with self.assertRaises(ValueError) as cm:
+            ex(msg)
+        self.assertEqual(str(cm.exception), "bad_type")
+        with self.assertRaises(ValueError):
+            b.PeopleExtractor("people", "name", "position.x", "position.y",
+                              "header.frame_id", "header.stamp", vx_field="velocity.x")
+        # the axes of the base frame turn with the robot; the tracking frame's do not
+        vx, vy = b.velocity_to_tracking((5.0, 5.0, math.pi / 2), "base_link", 1.0, 0.0,
+                                        "odom", "base_link")
+        self.assertAlmostEqual(vx, 0.0)
+        self.assertAlmostEqual(vy, 1.0)
+        self.assertEqual(b.velocity_to_tracking((0, 0, 1.0), "odom", 1.0, 2.0, "odom",
+                                                "base_link"), (1.0, 2.0))
+        self.assertIsNone(b.velocity_to_tracking((0, 0, 0), "map", 1.0, 2.0, "odom",
+                                                 "base_link"))
 
 
 if __name__ == "__main__":

@@ -31,4 +31,6 @@ adap_rpf_bridge:
     people_frame_field: "item.header.frame_id"
     people_stamp_field: "item.header.stamp"
     people_confidence_field: ""
+    people_vx_field: ""                  # the person's velocity (both or neither; "" = none)
+    people_vy_field: ""
     marker_namespace: ""                 # only markers of this namespace ("" = all)
