@@ -38,8 +38,9 @@
 //! theirs, and a robot that stops for everyone walking toward it would never move in a
 //! crowd.
 //!
-//! Someone whose velocity is not yet known (a track with fewer than two observations: just
-//! appeared from behind someone, or back after a blind scan) reads as standing; with
+//! Someone whose velocity is not yet known (a track with fewer than two observations and no
+//! reported velocity, `Prediction::velocity_known`: just appeared from behind someone, or
+//! back after a blind scan) reads as standing; with
 //! `unknown_speed` > 0 (off by default; 1.5 m/s a brisk walk) the guard counts them twice: standing where they
 //! were seen, and standing where walking straight at the footprint centre at that speed
 //! would bring them by the time their next observation gives their velocity (one
@@ -62,8 +63,9 @@
 //! robot and walk through it: the robot drove off blind into someone it had never seen.
 //!
 //! Known gaps of the two rules above (from an independent review; not measured): a
-//! velocity counts as known after two observations, not when the estimator says it has
-//! one (the Kalman estimator restarting after a gate failure gives zero with more); the
+//! velocity counts as known after two observations or with a reported one, not when the
+//! estimator says it has one (the Kalman estimator restarting after a gate failure gives
+//! zero with more; a tracker's first report may be its prior, often zero); the
 //! blind stop releases as soon as the person is `blind_radius` from the sensor unless
 //! `blind_hold_ms` (off by default) holds it longer, and someone hidden meanwhile is
 //! counted one walk nearer for their first cycle only; and someone pressed against the robot who hides a wide sector, but
@@ -140,7 +142,9 @@ pub struct GuardConfig {
     /// (default 0: the perception host reports people from the pose origin).
     pub sensor_offset: f32,
     /// Speed assumed of someone whose velocity is not yet known (a track with fewer than two
-    /// observations: first seen this cycle, or seen once and then lost), walking straight at
+    /// observations and no reported velocity: first seen this cycle, or seen once and then
+    /// lost; with `predict.reported_velocity` and a host that reports velocities, nobody),
+    /// walking straight at
     /// the footprint centre (up to its edge) until their next observation, m/s (default 0 =
     /// taken as standing; 1.5 is a brisk walk: measured and off, docs/benchmark.md). See
     /// [`unknown_copy`].

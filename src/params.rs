@@ -313,7 +313,7 @@ pub const PARAMS: &[Param] = &[
     p("planner.guard.sensor_offset", "m", "—", incl(-2.0, 2.0),
         "where the people sensor is, ahead of the pose origin"),
     p("planner.guard.unknown_speed", "m/s", "—", incl(0.0, 10.0),
-        "speed assumed of someone with fewer than two observations (velocity not measured), walking at the footprint centre until their next observation (0 = standing)"),
+        "speed assumed of someone with fewer than two observations and no reported velocity (velocity not measured), walking at the footprint centre until their next observation (0 = standing)"),
     p("planner.guard.noise_sigmas", "m/m", "—", incl(0.0, 10.0),
         "standstill clearance grows by this many times the detector noise estimated from the tracks (ISO/TS 15066 Z_d; 0 = off)"),
     // [drive] (DriveConfig, src/drive/control.rs)

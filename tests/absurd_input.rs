@@ -274,8 +274,9 @@ fn non_finite_values() {
 
 /// Reported velocities that are not finite or absurdly fast (`predict.reported_velocity`
 /// on): a NaN or infinite one is ignored and counted, the position kept and the velocity
-/// estimated from the history instead; a 1000 m/s one is clamped to the model's speed
-/// limit. The target is followed throughout.
+/// estimated from the history instead; a 1000 m/s one, and one of 3e38 m/s per axis whose
+/// square overflows, are clamped to the model's speed limit. The target is followed
+/// throughout.
 #[test]
 fn non_finite_and_absurd_reported_velocities() {
     let mut p = planner();
@@ -286,6 +287,7 @@ fn non_finite_and_absurd_reported_velocities() {
             PersonObs::new(1, 2.0 + t, 0.0).with_velocity(f32::NAN, 0.0),
             PersonObs::new(2, 4.0, 2.0 - t).with_velocity(0.0, f32::NEG_INFINITY),
             PersonObs::new(3, 5.0, -2.0).with_velocity(1000.0, 0.0),
+            PersonObs::new(4, 5.0, 2.0).with_velocity(-3e38, 3e38),
         ];
         let out = p.update(&obs(
             k as i64 * 100,
@@ -305,6 +307,12 @@ fn non_finite_and_absurd_reported_velocities() {
     assert!((v(1) - Vec2::new(1.0, 0.0)).norm() < 1e-3, "{:?}", v(1));
     assert!((v(2) - Vec2::new(0.0, -1.0)).norm() < 1e-3, "{:?}", v(2));
     assert!(v(3).norm() <= 5.0 + 1e-3 && v(3).x > 4.9, "{:?}", v(3));
+    // A finite velocity whose square overflows is clamped too, in its direction.
+    let w = v(4);
+    assert!(
+        (w.norm() - 5.0).abs() < 1e-3 && w.x < 0.0 && (w.x + w.y).abs() < 1e-3,
+        "{w:?}"
+    );
 }
 
 /// Time steps of 0, +100, −50, 0, +100 and −1000 ms: every step back is counted and resets

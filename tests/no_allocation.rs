@@ -63,8 +63,8 @@ fn no_allocation_in_control_loop() {
 /// restart seeds too; once with the default velocity estimator, once with the
 /// Kalman filter (`predict.velocity = "kalman"`, which then also gives the start positions),
 /// once with noisy detections (±0.15 m) and `predict.auto_smooth`, which then estimates the
-/// noise and switches to the smoothing filter; with exact detections every other pedestrian
-/// comes with a reported velocity (`predict.reported_velocity`, on by default).
+/// noise and switches to the smoothing filter; every other pedestrian comes with a reported
+/// velocity (`predict.reported_velocity`, on by default).
 #[test]
 fn no_allocation_with_occlusions_and_search() {
     use adap_rpf::config::{KalmanNoise, VelocityEstimator};
@@ -108,9 +108,9 @@ fn occlusions_and_search(cfg: PlannerConfig, jitter: f32) {
                     let h = (k * 31 + i * 17) % 13;
                     seen[n].x += jitter * (h as f32 / 6.0 - 1.0);
                     seen[n].y += jitter * (((h * 7) % 13) as f32 / 6.0 - 1.0);
-                    // Exact detections: every other pedestrian comes with its velocity
+                    // Every other pedestrian comes with its velocity
                     // (`predict.reported_velocity`), the rest without.
-                    if jitter == 0.0 && i % 2 == 1 {
+                    if i % 2 == 1 {
                         let v = crowd.peds[i - 1].1;
                         seen[n] = seen[n].with_velocity(v[0], v[1]);
                     }

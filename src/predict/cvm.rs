@@ -194,12 +194,20 @@ impl ConstantVelocity {
     }
 }
 
-/// `v` with its speed limited to `max_speed` (zero when not finite).
+/// `v` with its speed limited to `max_speed` (zero when a component is not finite). The
+/// norm is taken of `v` scaled by its largest component, so that a finite velocity whose
+/// square overflows (components above about 1.8e19) is clamped too, not zeroed.
 fn clamp_speed(v: Vec2, max_speed: f32) -> Vec2 {
+    if !(v.x.is_finite() && v.y.is_finite()) {
+        return Vec2::zeros();
+    }
     let speed = v.norm();
     if !speed.is_finite() {
-        Vec2::zeros()
-    } else if speed > max_speed {
+        // The square overflowed: scale first (the direction is all that is left to keep).
+        let unit = v / v.x.abs().max(v.y.abs());
+        return unit * (max_speed / unit.norm());
+    }
+    if speed > max_speed {
         v * (max_speed / speed)
     } else {
         v

@@ -231,3 +231,47 @@ impl Default for Predictions {
         Self::new()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::VelocityEstimator;
+    use crate::types::PersonObs;
+
+    #[test]
+    fn a_first_seen_person_with_a_reported_velocity_has_a_known_one() {
+        let mut table = TrackTable::new();
+        let now = Instant::from_millis(0);
+        let seen = [
+            PersonObs::new(1, 2.0, 0.0).with_velocity(-1.0, 0.5),
+            PersonObs::new(2, 3.0, 1.0),
+        ];
+        table.update(now, &seen, Vec2::zeros(), Some(1));
+        let mut preds = Predictions::new();
+        let cvm = ConstantVelocity::new(VelocityEstimator::EndPoints, 8);
+        for (on, known) in [(true, [true, false]), (false, [false, false])] {
+            preds.compute(
+                &table,
+                &cvm.with_reported_velocity(on),
+                now,
+                0.1,
+                5,
+                Some(1),
+            );
+            let first = preds.iter().find(|p| p.id == 1).unwrap();
+            let other = preds.iter().find(|p| p.id == 2).unwrap();
+            assert_eq!(
+                [first.velocity_known, other.velocity_known],
+                known,
+                "on: {on}"
+            );
+            let v = if on {
+                Vec2::new(-1.0, 0.5)
+            } else {
+                Vec2::zeros()
+            };
+            assert_eq!(first.velocity, v);
+            assert!((first.path[5] - (Vec2::new(2.0, 0.0) + v * 0.5)).norm() < 1e-5);
+        }
+    }
+}

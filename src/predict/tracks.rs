@@ -107,8 +107,8 @@ pub struct UpdateReport {
     pub dropped_stale: u32,
     /// Tracks removed because they were unseen for longer than the age limit.
     pub expired: u32,
-    /// Observations kept whose reported velocity was not finite (the velocity is ignored:
-    /// the track's history gives it).
+    /// Observations accepted whose reported velocity was not finite (the velocity is
+    /// ignored: the track's history gives it).
     pub velocity_ignored: u32,
 }
 
@@ -299,7 +299,6 @@ impl TrackTable {
                 }
                 continue;
             }
-            rep.velocity_ignored += ignored;
             let track = Track::new(p.id, s, reported);
             if let Err(track) = self.tracks.push(track) {
                 // Full of tracks: evict the one unseen the longest, if not seen now.
@@ -317,11 +316,13 @@ impl TrackTable {
                         let _ = self.tracks.push(track);
                         rep.accepted += 1;
                         rep.expired += 1;
+                        rep.velocity_ignored += ignored;
                     }
                     None => rep.dropped_capacity += 1,
                 }
             } else {
                 rep.accepted += 1;
+                rep.velocity_ignored += ignored;
             }
         }
         self.stats.add(&rep);

@@ -52,8 +52,10 @@ OPTIONS (where they apply):
                               within 5 m, exact), oracle (everyone, always) or noisy (a
                               detector: σ 0.1 m, 10 % misses, id switches, seeded by --seed)
                               [default: benchmark]
-    --noise S,M,R             Noisy detector: position σ (m), miss rate, id switches per s
-                              per pedestrian [default: 0.1,0.1,0.0333]
+    --noise S,M,R[,V]         Noisy detector: position σ (m), miss rate, id switches per s
+                              per pedestrian, and optionally a tracker's velocity with each
+                              detection, the true one plus noise of σ V (m/s)
+                              [default: 0.1,0.1,0.0333, no velocity]
     --max-steps N             Override the episode horizon (2*m of the eval config)
     --planner-config FILE     PlannerConfig as JSON (missing fields keep PlannerConfig::default())
     --paper                   Use PlannerConfig::paper() (the paper's values) instead of the default
@@ -209,16 +211,19 @@ fn parse_args() -> Result<Option<Args>, String> {
             Long("noise") => {
                 let v = val!()?;
                 let x = list(&v, "noise value", |x| x.parse::<f64>().ok())?;
-                let ok = x.len() == 3 && x.iter().all(|x| x.is_finite() && *x >= 0.0);
-                if !ok || x[0] > 10.0 || x[1] > 1.0 || x[2] > 100.0 {
+                let ok =
+                    (x.len() == 3 || x.len() == 4) && x.iter().all(|x| x.is_finite() && *x >= 0.0);
+                if !ok || x[0] > 10.0 || x[1] > 1.0 || x[2] > 100.0 || x.get(3) > Some(&10.0) {
                     return Err(format!(
-                        "--noise wants SIGMA,MISS,RATE (σ ≤ 10 m, miss ≤ 1, rate ≤ 100/s), got `{v}`"
+                        "--noise wants SIGMA,MISS,RATE[,VSIGMA] (σ ≤ 10 m, miss ≤ 1, rate ≤ 100/s, \
+                         velocity σ ≤ 10 m/s), got `{v}`"
                     ));
                 }
                 a.noise = follow_bench::observe::NoiseParams {
                     pos_sigma: x[0],
                     miss_rate: x[1],
                     id_switch_rate: x[2],
+                    vel_sigma: x.get(3).copied(),
                 };
             }
             Long("max-steps") => {
@@ -566,7 +571,10 @@ fn cmd_sweep(a: &Args) -> Result<(), String> {
         "seed": a.seed, "visibility": a.visibility.unwrap_or(VisibilityRule::Raster),
         "observation": a.observation,
         "noise": if a.observation == ObservationMode::Noisy {
-            serde_json::json!([a.noise.pos_sigma, a.noise.miss_rate, a.noise.id_switch_rate])
+            match a.noise.vel_sigma {
+                None => serde_json::json!([a.noise.pos_sigma, a.noise.miss_rate, a.noise.id_switch_rate]),
+                Some(sv) => serde_json::json!([a.noise.pos_sigma, a.noise.miss_rate, a.noise.id_switch_rate, sv]),
+            }
         } else {
             serde_json::Value::Null
         },

@@ -60,15 +60,20 @@ pub struct NoiseParams {
     pub miss_rate: f64,
     /// Identity switches per second per pedestrian (the target is never switched).
     pub id_switch_rate: f64,
+    /// A tracker's velocity with each detection: the true velocity plus Gaussian noise of
+    /// this standard deviation per axis, m/s; `None` (the default): no velocity reported,
+    /// the planner estimates it.
+    pub vel_sigma: Option<f64>,
 }
 
 impl Default for NoiseParams {
-    /// σ 0.1 m, 10 % misses, one id switch per 30 s per pedestrian.
+    /// σ 0.1 m, 10 % misses, one id switch per 30 s per pedestrian, no velocity.
     fn default() -> Self {
         Self {
             pos_sigma: 0.1,
             miss_rate: 0.1,
             id_switch_rate: 1.0 / 30.0,
+            vel_sigma: None,
         }
     }
 }
@@ -273,6 +278,12 @@ impl Observer {
                     let switch = self.rng.uniform() < self.noise.id_switch_rate * self.dt;
                     let miss = self.rng.uniform() < self.noise.miss_rate;
                     let (nx, ny) = (self.rng.normal(), self.rng.normal());
+                    // Drawn only when velocities are reported, so that the stream without
+                    // them is the one it always was.
+                    let vel = self.noise.vel_sigma.map(|sv| {
+                        let (ux, uy) = (self.rng.normal(), self.rng.normal());
+                        v(j) + V2::new(ux * sv, uy * sv)
+                    });
                     let id = self.ids[j].get_or_insert(ids[j]);
                     if switch && !is_target {
                         *id = self.next_id;
@@ -284,7 +295,7 @@ impl Observer {
                             index: j,
                             id: *id,
                             pos: pos[j] + V2::new(nx * s, ny * s),
-                            vel: None,
+                            vel,
                         });
                     }
                 }
@@ -367,7 +378,16 @@ mod tests {
     }
 
     fn run(mode: ObservationMode, seed: u64, steps: usize) -> Vec<Vec<Detection>> {
-        let mut o = Observer::new(mode, seed, 0.1);
+        run_with(mode, NoiseParams::default(), seed, steps)
+    }
+
+    fn run_with(
+        mode: ObservationMode,
+        noise: NoiseParams,
+        seed: u64,
+        steps: usize,
+    ) -> Vec<Vec<Detection>> {
+        let mut o = Observer::with_noise(mode, noise, seed, 0.1);
         let ids = [0, 1, 2, 3];
         let mut out = Vec::new();
         let mut all = Vec::new();
@@ -432,6 +452,36 @@ mod tests {
             "{} switched ids",
             switched.len()
         );
+    }
+
+    #[test]
+    fn the_noisy_detector_can_report_a_tracker_velocity() {
+        let with = |sv| NoiseParams {
+            vel_sigma: Some(sv),
+            ..NoiseParams::default()
+        };
+        // σ 0: the exact velocity with every detection; seeded and deterministic.
+        let a = run_with(ObservationMode::Noisy, with(0.0), 7, 200);
+        assert_eq!(a, run_with(ObservationMode::Noisy, with(0.0), 7, 200));
+        let dets: Vec<&Detection> = a.iter().flatten().collect();
+        assert!(!dets.is_empty());
+        assert!(dets
+            .iter()
+            .filter(|d| d.index == 2)
+            .all(|d| d.vel == Some(V2::ZERO)));
+        // σ 0.2 m/s: the static pedestrian's reported velocity has that spread.
+        let b = run_with(ObservationMode::Noisy, with(0.2), 7, 3000);
+        let e: Vec<f64> = b
+            .iter()
+            .flatten()
+            .filter(|d| d.index == 2)
+            .map(|d| d.vel.expect("reported").x)
+            .collect();
+        let sd = (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt();
+        assert!((0.18..0.22).contains(&sd), "sigma {sd}");
+        // Without it (the default) nothing is reported.
+        let c = run_with(ObservationMode::Noisy, NoiseParams::default(), 7, 200);
+        assert!(c.iter().flatten().all(|d| d.vel.is_none()));
     }
 
     #[test]
