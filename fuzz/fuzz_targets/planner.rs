@@ -1,5 +1,6 @@
 //! The planner behind the wire: sequences of observations with any robot pose, any people
-//! (every f32 bit pattern: huge, tiny, NaN, ±inf), duplicated ids, any time steps (zero,
+//! (every f32 bit pattern: huge, tiny, NaN, ±inf; with or without a reported velocity, also
+//! any bit pattern), duplicated ids, any time steps (zero,
 //! negative, huge), the target missing, and any valid local map (as `MapMsg::check`
 //! admits). Every output must be a finite command within the configured limits.
 #![no_main]
@@ -15,7 +16,7 @@ struct Cycle {
     dt_us: i32,
     robot: (f32, f32, f32),
     target: Option<u8>,
-    people: Vec<(u8, f32, f32)>,
+    people: Vec<(u8, f32, f32, Option<(f32, f32)>)>,
     map: Option<(f32, f32, u8, [u8; 16])>,
 }
 
@@ -38,8 +39,12 @@ fuzz_target!(|cycles: Vec<Cycle>| {
     for c in cycles.iter().take(12) {
         t = t.saturating_add(c.dt_us as i64);
         people.clear();
-        for &(id, x, y) in c.people.iter().take(2 * MAX_PEOPLE) {
-            people.push(PersonObs::new(id as u32 % 8, x, y));
+        for &(id, x, y, vel) in c.people.iter().take(2 * MAX_PEOPLE) {
+            let o = PersonObs::new(id as u32 % 8, x, y);
+            people.push(match vel {
+                Some((vx, vy)) => o.with_velocity(vx, vy),
+                None => o,
+            });
         }
         let m = match c.map {
             Some((ox, oy, r, ref bits)) if ox.is_finite() && oy.is_finite() => {

@@ -24,6 +24,14 @@ fuzz_target!(|data: &[u8]| {
     let n = m.people(0.5, &mut out);
     assert!(n <= m.tracks.len() && n == out.len());
     assert!(out.iter().all(|p| p.x.is_finite() && p.y.is_finite()));
+    // The people given to the planner are the tracks with enough confidence, in order, each
+    // with its track's id, position and velocity as sent.
+    let kept = m.tracks.iter().filter(|t| t.confidence.is_none_or(|c| c >= 0.5));
+    assert_eq!(kept.clone().count(), out.len());
+    for (p, t) in out.iter().zip(kept) {
+        assert_eq!((p.id, p.x, p.y, p.velocity), (t.id, t.x, t.y, t.velocity));
+        assert_eq!(p.reported_velocity().is_some(), p.velocity.is_some());
+    }
     let _ = m.target();
     let mut buf = [0u8; 2048];
     let len = m.emit(&mut buf).expect("an accepted message re-encodes");
