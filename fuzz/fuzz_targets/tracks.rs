@@ -26,7 +26,10 @@ fuzz_target!(|data: &[u8]| {
     assert!(out.iter().all(|p| p.x.is_finite() && p.y.is_finite()));
     // The people given to the planner are the tracks with enough confidence, in order, each
     // with its track's id, position and velocity as sent.
-    let kept = m.tracks.iter().filter(|t| t.confidence.is_none_or(|c| c >= 0.5));
+    let kept = m
+        .tracks
+        .iter()
+        .filter(|t| t.confidence.is_none_or(|c| c >= 0.5));
     assert_eq!(kept.clone().count(), out.len());
     for (p, t) in out.iter().zip(kept) {
         assert_eq!((p.id, p.x, p.y, p.velocity), (t.id, t.x, t.y, t.velocity));
