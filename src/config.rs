@@ -251,6 +251,12 @@ pub struct PredictConfig {
     /// the tuning data (docs/benchmark.md, "Velocities as the sensor reports them"); a
     /// perception host that sends no velocities is unaffected.
     pub reported_velocity: bool,
+    /// Reported velocities are ignored while they disagree with the tracks' own estimates
+    /// by this much or more, m/s per axis (the median over tracks of 6+ observations, a 2 s
+    /// running mean: `predict::noise::check_reported`; 0 = always used; not in the paper).
+    /// For a tracker whose velocities are poor: on the tuning data a tracker's velocity
+    /// noise of σ 0.2 m/s helped, σ 0.5 m/s cost badly (docs/benchmark.md).
+    pub reported_velocity_check: f32,
     /// Interaction-aware correction of the predictions (people push each other and the
     /// robot apart, social-force style), push at contact in m/s²; 0 = off (plain CVM).
     pub interaction: f32,
@@ -269,6 +275,7 @@ impl Default for PredictConfig {
             position_noise: 0.0,
             auto_smooth: 0.05,
             reported_velocity: true,
+            reported_velocity_check: 0.4,
             interaction: 0.0,
             interaction_range: 1.2,
         }
@@ -764,6 +771,7 @@ impl PlannerConfig {
         c.predict.max_unseen_ms = Millis::from_secs(3600);
         c.predict.position_noise = 0.0;
         c.predict.auto_smooth = 0.0;
+        c.predict.reported_velocity_check = 0.0;
         c.occlusion = OcclusionConfig {
             follow_prediction_ms: Millis::from_secs(3600),
             search_ms: Millis::ZERO,
@@ -801,6 +809,11 @@ impl PlannerConfig {
         non_negative("planner.predict.still_speed", p.still_speed)?;
         non_negative_upto("planner.predict.position_noise", p.position_noise, 1.0)?;
         non_negative_upto("planner.predict.auto_smooth", p.auto_smooth, 1.0)?;
+        non_negative_upto(
+            "planner.predict.reported_velocity_check",
+            p.reported_velocity_check,
+            10.0,
+        )?;
         non_negative("planner.predict.interaction", p.interaction)?;
         non_negative("planner.predict.interaction_range", p.interaction_range)?;
         if let VelocityEstimator::Kalman(k) = p.velocity {

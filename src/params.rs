@@ -162,6 +162,8 @@ pub const PARAMS: &[Param] = &[
         "detector noise above which predictions switch to the smoothing Kalman filter (noise estimated from the tracks: median residual of straight-line fits, a 2 s running mean, kept through cycles with under 3 tracks of 6+ observations; below it, or before the first estimate, `velocity` as set)"),
     p("planner.predict.reported_velocity", "", "ref. exact velocities", BOOL,
         "use the velocity reported with an observation (wire `velocity`) instead of the history's estimate"),
+    p("planner.predict.reported_velocity_check", "m/s", "— (0: always used)", incl(0.0, 10.0),
+        "reported velocities are ignored while they disagree with the tracks' own estimates by this much (median over tracks, 2 s running mean)"),
     p("planner.predict.interaction", "m/s²", "—", NON_NEG,
         "social-force push between people and from the robot in the predictions (0 = plain CVM)"),
     p("planner.predict.interaction_range", "m", "—", NON_NEG,

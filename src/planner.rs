@@ -85,6 +85,14 @@ pub struct Diagnostics {
     /// predictions to the smoothing Kalman filter (the model used differs from the
     /// configured one).
     pub smoothed: bool,
+    /// How far the reported velocities are from the tracks' own estimates, m/s per axis
+    /// (the running mean of `predict::noise::pooled_velocity_disagreement`; None when
+    /// `predict.reported_velocity` or its check is off, or no cycle yet had enough long
+    /// tracks with a reported velocity).
+    pub velocity_disagreement: Option<f32>,
+    /// The reported velocities were ignored this cycle: they disagreed by at least
+    /// `predict.reported_velocity_check`.
+    pub reported_ignored: bool,
     /// MPPI counters (zero when MPPI did not run).
     pub mppi: MppiStats,
     /// Candidates evaluated.
@@ -128,6 +136,8 @@ impl Diagnostics {
             people: 0,
             noise: None,
             smoothed: false,
+            velocity_disagreement: None,
+            reported_ignored: false,
             mppi: MppiStats::ZERO,
             candidates_evaluated: 0,
             time_reversals: 0,
@@ -160,6 +170,8 @@ pub struct Planner {
     /// The running estimate of the detector's noise (`predict.auto_smooth`,
     /// `guard.noise_sigmas`).
     noise: crate::predict::noise::NoiseEstimate,
+    /// The running disagreement of reported velocities (`predict.reported_velocity_check`).
+    velocity_check: crate::predict::noise::NoiseEstimate,
 }
 
 impl Planner {
@@ -182,6 +194,7 @@ impl Planner {
             time_reversals: 0,
             last_blind: None,
             noise: crate::predict::noise::NoiseEstimate::new(),
+            velocity_check: crate::predict::noise::NoiseEstimate::new(),
         })
     }
 
@@ -237,6 +250,7 @@ impl Planner {
         self.last_time = None;
         self.last_blind = None;
         self.noise = crate::predict::noise::NoiseEstimate::new();
+        self.velocity_check = crate::predict::noise::NoiseEstimate::new();
     }
 
     fn finish(&mut self, command: Command, status: Status) -> Output {
@@ -329,6 +343,8 @@ impl Planner {
         self.diag.blind_hold = false;
         self.diag.noise = None;
         self.diag.smoothed = false;
+        self.diag.velocity_disagreement = None;
+        self.diag.reported_ignored = false;
         if !obs.robot.is_finite() {
             self.mppi.reset();
             return self.finish(Command::ZERO, Status::InvalidInput);
@@ -359,8 +375,18 @@ impl Planner {
         };
         self.diag.noise = noise;
         let base = ConstantVelocity::from_config(&cfg);
-        let cvm = base.adapted(noise, cfg.predict.auto_smooth);
-        self.diag.smoothed = cvm != base;
+        let adapted = base.adapted(noise, cfg.predict.auto_smooth);
+        self.diag.smoothed = adapted != base;
+        let (cvm, disagreement) = crate::predict::noise::check_reported(
+            adapted,
+            &mut self.velocity_check,
+            cfg.predict.reported_velocity_check,
+            &self.tracks,
+            cfg.predict.history,
+            obs.time,
+        );
+        self.diag.velocity_disagreement = disagreement;
+        self.diag.reported_ignored = cvm != adapted;
         self.preds
             .compute(&self.tracks, &cvm, obs.time, cfg.dt(), steps, obs.target_id);
         let interaction = crate::predict::interact::Interaction {

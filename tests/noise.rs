@@ -216,3 +216,61 @@ fn one_person_alone_gives_no_estimate() {
         assert!(!p.diagnostics().smoothed);
     }
 }
+
+/// `predict.reported_velocity_check` (default 0.4 m/s): the same scene, exact positions,
+/// every person reporting their velocity with per-axis noise `vsigma`; whether the planner
+/// ignored the reported velocities at the end, and its running disagreement.
+fn checked(vsigma: f32, seed: u64) -> (bool, Option<f32>, f32) {
+    let mut p = Box::new(Planner::new(PlannerConfig::default()).unwrap());
+    let mut rng = SplitMix64::new(seed);
+    for k in 0..50i64 {
+        let ms = k * 100;
+        let mut people = scene(ms, 0.0, &mut rng);
+        for o in &mut people {
+            // The scene's true velocities: the target 1 m/s along +x, walkers 0.8 m/s.
+            let (vx, vy) = match o.id {
+                1 => (1.0, 0.0),
+                30 => (0.0, 0.0),
+                id => {
+                    let a = (id - 10) as f32;
+                    (a.cos() * 0.8, a.sin() * 0.8)
+                }
+            };
+            *o = o.with_velocity(
+                vx + vsigma * rng.next_normal(),
+                vy + vsigma * rng.next_normal(),
+            );
+        }
+        observe(&mut p, ms, &people);
+    }
+    let d = p.diagnostics();
+    let preds = p.predictions();
+    let t = preds.target().map(|i| preds[i].velocity).unwrap();
+    (
+        d.reported_ignored,
+        d.velocity_disagreement,
+        (t.x - 1.0).hypot(t.y),
+    )
+}
+
+#[test]
+fn reported_velocities_are_ignored_while_they_disagree_with_the_positions() {
+    assert_eq!(
+        PlannerConfig::default().predict.reported_velocity_check,
+        0.4
+    );
+    // Exact: used (the target's predicted velocity is its reported one).
+    let (ignored, d, err) = checked(0.0, 1);
+    assert!(!ignored && d.unwrap() < 0.05 && err < 1e-4, "{d:?} {err}");
+    // A poor tracker (σ 1 m/s): ignored, the velocity from the exact positions instead.
+    let (ignored, d, err) = checked(1.0, 2);
+    assert!(ignored && d.unwrap() >= 0.4 && err < 0.05, "{d:?} {err}");
+    // The check off: used, however poor.
+    let mut cfg = PlannerConfig::default();
+    cfg.predict.reported_velocity_check = 0.0;
+    let mut p = Box::new(Planner::new(cfg).unwrap());
+    let people = [PersonObs::new(1, 2.0, 0.0).with_velocity(3.0, 0.0)];
+    observe(&mut p, 0, &people);
+    assert!(!p.diagnostics().reported_ignored);
+    assert_eq!(p.diagnostics().velocity_disagreement, None);
+}

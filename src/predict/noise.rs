@@ -23,9 +23,9 @@
 //! Allocation-free: at most [`crate::capacity::MAX_PEOPLE`] values on the stack, sorted in
 //! place. Non-finite positions or times make a track not count.
 
-use super::{Track, TrackTable};
+use super::{ConstantVelocity, Track, TrackTable};
 use crate::capacity::MAX_PEOPLE;
-use crate::types::Instant;
+use crate::types::{Instant, Vec2};
 
 /// Fewest observations a track's window must hold to count (the line then has at least
 /// four degrees of freedom left for the noise).
@@ -191,6 +191,86 @@ impl NoiseEstimate {
     }
 }
 
+/// Largest value one cycle gives [`pooled_velocity_disagreement`], m/s (so that one cycle
+/// of glitches moves the running mean by a bounded amount).
+pub const MAX_CYCLE_DISAGREEMENT: f32 = 2.0;
+
+/// How far the velocities the perception stack reports are from the tracks' own estimates
+/// (not in the paper): for each track with a reported velocity and at least
+/// [`MIN_SAMPLES`] observations in `window`, the per-axis mean square of the reported
+/// velocity minus `estimate(track)` (the velocity the track's history gives); the median
+/// over those tracks (at least [`MIN_TRACKS`], else `None`), square-rooted and capped at
+/// [`MAX_CYCLE_DISAGREEMENT`], m/s. Exact reports differ from a good estimate by its lag
+/// only; a tracker's noisy ones by their noise too.
+pub fn pooled_velocity_disagreement(
+    table: &TrackTable,
+    window: usize,
+    estimate: impl Fn(&Track) -> Vec2,
+) -> Option<f32> {
+    let mut v = [0.0f32; MAX_PEOPLE];
+    let mut n = 0;
+    for track in table.tracks() {
+        if n == v.len() {
+            break;
+        }
+        let Some(r) = track.reported_velocity() else {
+            continue;
+        };
+        if track.len().min(window) < MIN_SAMPLES {
+            continue;
+        }
+        let d = (r - estimate(track)).norm_squared() * 0.5;
+        if d.is_finite() {
+            v[n] = d;
+            n += 1;
+        }
+    }
+    if n < MIN_TRACKS {
+        return None;
+    }
+    let v = &mut v[..n];
+    v.sort_unstable_by(f32::total_cmp);
+    let median = if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    };
+    Some(libm::sqrtf(median.max(0.0)).min(MAX_CYCLE_DISAGREEMENT))
+}
+
+/// `cvm` for this cycle with its reported velocities checked
+/// (`PredictConfig::reported_velocity_check`): `check` (the running mean of
+/// [`pooled_velocity_disagreement`] against the least-squares velocity over the window, as
+/// [`NoiseEstimate`] averages) is updated with this cycle's tracks, and when it is at least
+/// `limit` (> 0) the model ignores reported velocities and estimates every one from the
+/// history with its own estimator. Returns the
+/// model and the running disagreement. With `cvm` not using reported velocities, or `limit`
+/// 0, `cvm` unchanged and `None`.
+pub fn check_reported(
+    cvm: ConstantVelocity,
+    check: &mut NoiseEstimate,
+    limit: f32,
+    table: &TrackTable,
+    window: usize,
+    time: Instant,
+) -> (ConstantVelocity, Option<f32>) {
+    if !cvm.reported_velocity || !(limit > 0.0) {
+        return (cvm, None);
+    }
+    // The yardstick is the least-squares slope over the window, whatever the model's own
+    // estimator (a slow Kalman filter's lag would read as disagreement).
+    let reference = ConstantVelocity::new(crate::config::VelocityEstimator::LeastSquares, window);
+    let d = check.update(
+        pooled_velocity_disagreement(table, window, |t| reference.velocity(t)),
+        time,
+    );
+    let own = cvm.with_reported_velocity(false);
+    match d {
+        Some(d) if d >= limit => (own, Some(d)),
+        _ => (cvm, d),
+    }
+}
+
 impl Default for NoiseEstimate {
     fn default() -> Self {
         Self::new()
@@ -234,6 +314,70 @@ mod tests {
                 -2.0 + libm::sinf(a) * s + sigma * r.next_normal(),
             )
         })
+    }
+
+    /// Walkers as [`table`] (exact positions) reporting their velocity plus per-axis noise
+    /// `vsigma` with every observation (people from `reported` on).
+    fn reporting(people: usize, reported: usize, vsigma: f32, seed: u64) -> TrackTable {
+        let mut rng = SplitMix64::new(seed);
+        let mut t = TrackTable::new();
+        let mut obs = [PersonObs::new(0, 0.0, 0.0); 16];
+        for k in 0..20i64 {
+            for (i, o) in obs.iter_mut().enumerate().take(people) {
+                let (a, s) = (i as f32, 0.1 * k as f32);
+                let (vx, vy) = (libm::cosf(a), libm::sinf(a));
+                *o = PersonObs::new(i as u32, 3.0 + a + vx * s, -2.0 + vy * s);
+                if i >= reported {
+                    let (nx, ny) = (rng.next_normal(), rng.next_normal());
+                    *o = o.with_velocity(vx + vsigma * nx, vy + vsigma * ny);
+                }
+            }
+            t.update(
+                Instant::from_millis(k * 100),
+                &obs[..people],
+                Vec2::zeros(),
+                None,
+            );
+        }
+        t
+    }
+
+    #[test]
+    fn reported_velocities_are_checked_against_the_tracks_own_estimates() {
+        use crate::config::VelocityEstimator;
+        let cvm =
+            ConstantVelocity::new(VelocityEstimator::EndPoints, 8).with_reported_velocity(true);
+        let own = |t: &Track| cvm.with_reported_velocity(false).velocity(t);
+        // Exact reports agree with the exact positions' estimate.
+        let d = pooled_velocity_disagreement(&reporting(8, 0, 0.0, 1), 8, own).unwrap();
+        assert!(d < 1e-3, "{d}");
+        // Noisy ones by about their noise (σ per axis), the median over the tracks.
+        for sigma in [0.2f32, 0.5] {
+            let d = pooled_velocity_disagreement(&reporting(16, 0, sigma, 2), 8, own).unwrap();
+            assert!((0.5 * sigma..1.5 * sigma).contains(&d), "σ {sigma}: {d}");
+        }
+        // Fewer than three tracks reporting: no value; a glitch is capped.
+        assert_eq!(
+            pooled_velocity_disagreement(&reporting(8, 6, 0.5, 3), 8, own),
+            None
+        );
+        let d = pooled_velocity_disagreement(&reporting(8, 0, 1e6, 4), 8, own).unwrap();
+        assert_eq!(d, MAX_CYCLE_DISAGREEMENT);
+        // check_reported: kept below the limit, switched off at or above it, untouched
+        // when the model does not use reported velocities or the limit is 0.
+        let at = Instant::from_millis(1900);
+        let mut e = NoiseEstimate::new();
+        let (m, d) = check_reported(cvm, &mut e, 0.4, &reporting(16, 0, 0.2, 5), 8, at);
+        assert!(m.reported_velocity && d.unwrap() < 0.4, "{d:?}");
+        let mut e = NoiseEstimate::new();
+        let (m, d) = check_reported(cvm, &mut e, 0.4, &reporting(16, 0, 0.8, 6), 8, at);
+        assert!(!m.reported_velocity && d.unwrap() >= 0.4, "{d:?}");
+        assert_eq!(m, cvm.with_reported_velocity(false));
+        let noisy = reporting(16, 0, 0.8, 7);
+        let mut e = NoiseEstimate::new();
+        assert_eq!(check_reported(cvm, &mut e, 0.0, &noisy, 8, at), (cvm, None));
+        let off = cvm.with_reported_velocity(false);
+        assert_eq!(check_reported(off, &mut e, 0.4, &noisy, 8, at), (off, None));
     }
 
     #[test]

@@ -385,6 +385,9 @@ struct PredictionProbe {
     auto_smooth: f32,
     history: usize,
     noise: adap_rpf::predict::noise::NoiseEstimate,
+    /// `predict.reported_velocity_check` and its running disagreement, as the planner's.
+    velocity_check_limit: f32,
+    velocity_check: adap_rpf::predict::noise::NoiseEstimate,
     dt: f32,
     steps: usize,
 }
@@ -400,6 +403,8 @@ impl PredictionProbe {
             auto_smooth: cfg.predict.auto_smooth,
             history: cfg.predict.history,
             noise: adap_rpf::predict::noise::NoiseEstimate::new(),
+            velocity_check_limit: cfg.predict.reported_velocity_check,
+            velocity_check: adap_rpf::predict::noise::NoiseEstimate::new(),
             dt: cfg.dt(),
             steps: cfg.horizon,
         }
@@ -423,6 +428,14 @@ impl PredictionProbe {
             None
         };
         let cvm = self.cvm.adapted(noise, self.auto_smooth);
+        let (cvm, _) = adap_rpf::predict::noise::check_reported(
+            cvm,
+            &mut self.velocity_check,
+            self.velocity_check_limit,
+            &self.tracks,
+            self.history,
+            time,
+        );
         self.preds.compute(
             &self.tracks,
             &cvm,

@@ -205,6 +205,8 @@ struct Tracker {
     heading: Option<f32>,
     /// The running detector-noise estimate (`predict.auto_smooth`), as the planner's.
     noise: adap_rpf::predict::noise::NoiseEstimate,
+    /// The reported velocities' running disagreement (`predict.reported_velocity_check`).
+    velocity_check: adap_rpf::predict::noise::NoiseEstimate,
 }
 
 impl Tracker {
@@ -223,6 +225,7 @@ impl Tracker {
             steps: 0,
             heading: None,
             noise: adap_rpf::predict::noise::NoiseEstimate::new(),
+            velocity_check: adap_rpf::predict::noise::NoiseEstimate::new(),
         }
     }
 
@@ -238,6 +241,14 @@ impl Tracker {
             None
         };
         let cvm = ConstantVelocity::from_config(&self.cfg).adapted(noise, p.auto_smooth);
+        let (cvm, _) = adap_rpf::predict::noise::check_reported(
+            cvm,
+            &mut self.velocity_check,
+            p.reported_velocity_check,
+            &self.tracks,
+            p.history,
+            i.time,
+        );
         self.preds.compute(
             &self.tracks,
             &cvm,
