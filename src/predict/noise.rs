@@ -98,14 +98,28 @@ fn median_factor(n: usize) -> f32 {
 /// that counts, at most [`MAX_CYCLE_NOISE`]; `None` with fewer than [`MIN_TRACKS`] of
 /// them.
 pub fn pooled_noise(table: &TrackTable, window: usize) -> Option<f32> {
+    pooled_root_median(table, MAX_CYCLE_NOISE, |track| {
+        residual_variance(track, window).map(|r| r / median_factor(track.len().min(window)))
+    })
+}
+
+/// The square root of the median over the tracks of `table` of the mean square `each`
+/// gives (tracks it gives `None` or a non-finite value for do not count), at most `cap`;
+/// `None` with fewer than [`MIN_TRACKS`] that count. At most [`MAX_PEOPLE`] tracks, on the
+/// stack.
+fn pooled_root_median(
+    table: &TrackTable,
+    cap: f32,
+    each: impl Fn(&Track) -> Option<f32>,
+) -> Option<f32> {
     let mut v = [0.0f32; MAX_PEOPLE];
     let mut n = 0;
     for track in table.tracks() {
         if n == v.len() {
             break;
         }
-        if let Some(r) = residual_variance(track, window) {
-            v[n] = r / median_factor(track.len().min(window));
+        if let Some(x) = each(track).filter(|x| x.is_finite()) {
+            v[n] = x;
             n += 1;
         }
     }
@@ -120,7 +134,7 @@ pub fn pooled_noise(table: &TrackTable, window: usize) -> Option<f32> {
     } else {
         0.5 * (v[n / 2 - 1] + v[n / 2])
     };
-    Some(libm::sqrtf(median.max(0.0)).min(MAX_CYCLE_NOISE))
+    Some(libm::sqrtf(median.max(0.0)).min(cap))
 }
 
 /// Time constant of the running estimate ([`NoiseEstimate`]), s: the sensor's noise does
@@ -207,35 +221,10 @@ pub fn pooled_velocity_disagreement(
     window: usize,
     estimate: impl Fn(&Track) -> Vec2,
 ) -> Option<f32> {
-    let mut v = [0.0f32; MAX_PEOPLE];
-    let mut n = 0;
-    for track in table.tracks() {
-        if n == v.len() {
-            break;
-        }
-        let Some(r) = track.reported_velocity() else {
-            continue;
-        };
-        if track.len().min(window) < MIN_SAMPLES {
-            continue;
-        }
-        let d = (r - estimate(track)).norm_squared() * 0.5;
-        if d.is_finite() {
-            v[n] = d;
-            n += 1;
-        }
-    }
-    if n < MIN_TRACKS {
-        return None;
-    }
-    let v = &mut v[..n];
-    v.sort_unstable_by(f32::total_cmp);
-    let median = if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    };
-    Some(libm::sqrtf(median.max(0.0)).min(MAX_CYCLE_DISAGREEMENT))
+    pooled_root_median(table, MAX_CYCLE_DISAGREEMENT, |track| {
+        let r = track.reported_velocity()?;
+        (track.len().min(window) >= MIN_SAMPLES).then(|| (r - estimate(track)).norm_squared() * 0.5)
+    })
 }
 
 /// `cvm` for this cycle with its reported velocities checked
