@@ -374,6 +374,12 @@ pub struct SampleConfig {
     pub v_assumed: f32,
     /// Predicted step at which occlusion is evaluated.
     pub occlusion_step: OcclusionStep,
+    /// Where the occlusion cost's camera stands at that step: `false` at the candidate
+    /// itself (the paper and the reference: a point behind the target's present position,
+    /// looking at its predicted one); `true` at the candidate moved on with the target, by
+    /// the target's predicted displacement to that step, which is where the following
+    /// trajectory (Sec. III-B.3) puts the robot then.
+    pub camera_follows_target: bool,
     /// Height of the virtual panoramic camera, m (reference 0.5).
     pub camera_height: f32,
     /// Radius of the cylinder that stands for a person, m (reference 0.4).
@@ -413,6 +419,7 @@ impl Default for SampleConfig {
             d_star: 1.5,
             v_assumed: 1.0,
             occlusion_step: OcclusionStep::Horizon,
+            camera_follows_target: false,
             camera_height: 0.5,
             person_radius: 0.4,
             person_height: 1.7,

@@ -203,6 +203,8 @@ pub const PARAMS: &[Param] = &[
     p("planner.sample.occlusion_step", "", "paper horizon, ref. arrival",
         OneOf(&["horizon", "arrival"]),
         "predicted step the occlusion cost looks at: t + N or the arrival step k_i"),
+    p("planner.sample.camera_follows_target", "", "paper false", BOOL,
+        "the occlusion camera stands where the following trajectory puts the robot at that step (the candidate moved on by the target's predicted displacement); false: at the candidate"),
     p("planner.sample.camera_height", "m", "ref. 0.5", NON_NEG,
         "height of the virtual panoramic camera"),
     p("planner.sample.person_radius", "m", "ref. 0.4", POS,

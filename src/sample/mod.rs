@@ -190,24 +190,34 @@ impl Sampler {
         };
         let p_target_now = preds[target].path[0];
         let p_target_occ = preds[target].path[k_occ];
+        let cam = if s.camera_follows_target {
+            c + (p_target_occ - p_target_now)
+        } else {
+            c
+        };
 
         let tbox = cost::project_cylinder(
-            c,
+            cam,
             s.camera_height,
             p_target_occ,
             s.person_radius,
             s.person_height,
         );
-        let target_range = (p_target_occ - c).norm();
+        let target_range = (p_target_occ - cam).norm();
         let mut iou_sum = 0.0;
         let mut peds = 0u32;
         let mut d_min = f32::INFINITY;
         for j in preds.pedestrians() {
             peds += 1;
             let q = preds[j].path[k_occ];
-            if !(s.skip_behind_target && (q - c).norm() > target_range) {
-                let pbox =
-                    cost::project_cylinder(c, s.camera_height, q, s.person_radius, s.person_height);
+            if !(s.skip_behind_target && (q - cam).norm() > target_range) {
+                let pbox = cost::project_cylinder(
+                    cam,
+                    s.camera_height,
+                    q,
+                    s.person_radius,
+                    s.person_height,
+                );
                 iou_sum += cost::iou(&tbox, &pbox);
             }
             d_min = d_min.min((preds[j].path[k_arr] - c).norm());
@@ -341,5 +351,59 @@ pub fn goal_trajectory(
     let off = point - target_path[0];
     for k in 1..=steps.min(MAX_HORIZON) {
         out[k - 1] = target_path[k] + off;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::VelocityEstimator;
+    use crate::predict::{ConstantVelocity, TrackTable};
+    use crate::types::{Instant, PersonObs};
+
+    /// The target (id 1) at the origin walking +x at `speed`, one person (id 2) standing
+    /// at `ped`; predictions over the default horizon.
+    fn scene(cfg: &PlannerConfig, speed: f32, ped: Vec2) -> Predictions {
+        let mut table = TrackTable::new();
+        let now = Instant::from_millis(0);
+        let seen = [
+            PersonObs::new(1, 0.0, 0.0).with_velocity(speed, 0.0),
+            PersonObs::new(2, ped.x, ped.y).with_velocity(0.0, 0.0),
+        ];
+        table.update(now, &seen, Vec2::zeros(), Some(1));
+        let cvm =
+            ConstantVelocity::new(VelocityEstimator::EndPoints, 8).with_reported_velocity(true);
+        let mut preds = Predictions::new();
+        preds.compute(&table, &cvm, now, cfg.dt(), cfg.horizon, Some(1));
+        preds
+    }
+
+    fn occlusion(cfg: &PlannerConfig, preds: &Predictions, c: Vec2) -> f32 {
+        let target = preds.target().unwrap();
+        Sampler::new()
+            .evaluate(cfg, c, PI, preds, target, Vec2::new(-3.0, 0.0), None)
+            .terms[term::OCC]
+    }
+
+    #[test]
+    fn the_occlusion_camera_can_follow_the_target_along_its_prediction() {
+        let mut cfg = PlannerConfig::default();
+        let c = Vec2::new(-1.5, 0.0);
+        // Someone standing 1 m ahead of the candidate, behind the walking target: in the
+        // line of sight from the candidate to the target's predicted position (2.5 m
+        // ahead at t + N), but behind the camera that has moved on with the target.
+        let behind = scene(&cfg, 1.0, Vec2::new(-0.5, 0.0));
+        assert!(occlusion(&cfg, &behind, c) > 0.01);
+        cfg.sample.camera_follows_target = true;
+        assert_eq!(occlusion(&cfg, &behind, c), 0.0);
+        // Someone standing between the moved camera (1.0, 0) and the target (2.5, 0).
+        let ahead = scene(&cfg, 1.0, Vec2::new(1.8, 0.0));
+        assert!(occlusion(&cfg, &ahead, c) > 0.1);
+        // A standing target: the camera does not move, the same cost either way.
+        let still = scene(&cfg, 0.0, Vec2::new(-0.5, 0.3));
+        let moved = occlusion(&cfg, &still, c);
+        cfg.sample.camera_follows_target = false;
+        assert_eq!(occlusion(&cfg, &still, c), moved);
+        assert!(moved > 0.01);
     }
 }

@@ -52,6 +52,11 @@ pub struct Metrics {
     pub hit: Option<usize>,
     /// Robot speed when it hit, m/s.
     pub hit_speed: f64,
+    /// 1 unless the collision that ended the episode was the robot's fault by the crowd
+    /// benchmark's rule ([`crate::crowds::contact_at_fault`]: the robot moving faster than
+    /// 0.1 m/s and driving toward the person, or the person standing). A person walking
+    /// into a robot that stands, reverses away or turns on the spot is not its fault.
+    pub cv_at_fault: f64,
 }
 
 /// The metrics of an episode from its per-step facts (ended by a collision or after
@@ -80,6 +85,7 @@ pub fn metrics(facts: &[StepFacts], max_steps: u32) -> Metrics {
         steps: facts.len() as u32,
         hit: None,
         hit_speed: 0.0,
+        cv_at_fault: 1.0,
     }
 }
 
@@ -292,7 +298,13 @@ pub fn run_with(sc: &Scenario, mut ctl: Box<dyn Controller>, opt: &Options) -> O
         let hit = world.robot_collision();
         let collision = hit.is_some();
         if let Some(h) = hit {
-            hit_info = Some((h, world.robot.v));
+            let vel = world
+                .velocities()
+                .get(h)
+                .copied()
+                .unwrap_or(V2::new(0.0, 0.0));
+            let (fault, _) = crate::crowds::contact_at_fault(&world.robot, pos[h], vel);
+            hit_info = Some((h, world.robot.v, fault));
         }
         facts.push(StepFacts {
             visible,
@@ -319,9 +331,10 @@ pub fn run_with(sc: &Scenario, mut ctl: Box<dyn Controller>, opt: &Options) -> O
         }
     }
     let mut m = metrics(&facts, max_steps);
-    if let Some((h, v)) = hit_info {
+    if let Some((h, v, fault)) = hit_info {
         m.hit = Some(h);
         m.hit_speed = v;
+        m.cv_at_fault = if fault { 0.0 } else { 1.0 };
     }
     Outcome {
         metrics: m,

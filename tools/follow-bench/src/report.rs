@@ -16,6 +16,8 @@ pub enum Metric {
     Tvr,
     /// Collision-free rate, %.
     Cvr,
+    /// Episodes not ended by a contact that was the robot's fault, % (not a paper metric).
+    CvrAtFault,
     /// Personal-zone time, s.
     Tpz,
     /// Privacy-zone intrusion time, s.
@@ -26,10 +28,11 @@ pub enum Metric {
 
 impl Metric {
     /// All metrics.
-    pub const ALL: [Metric; 6] = [
+    pub const ALL: [Metric; 7] = [
         Metric::Tsr,
         Metric::Tvr,
         Metric::Cvr,
+        Metric::CvrAtFault,
         Metric::Tpz,
         Metric::Tprz,
         Metric::Apt,
@@ -41,6 +44,7 @@ impl Metric {
             Metric::Tsr => "tsr",
             Metric::Tvr => "tvr",
             Metric::Cvr => "cvr",
+            Metric::CvrAtFault => "cvr-at-fault",
             Metric::Tpz => "tpz",
             Metric::Tprz => "tprz",
             Metric::Apt => "apt",
@@ -53,6 +57,9 @@ impl Metric {
             Metric::Tsr => "TSR (%), target visible at the final step and no collision",
             Metric::Tvr => "TVR (%), visible steps / max_steps",
             Metric::Cvr => "CVR (%), collision-free episodes",
+            Metric::CvrAtFault => {
+                "CVR at fault (%), episodes not ended by a contact that was the robot's fault (robot faster than 0.1 m/s toward the person, or the person standing)"
+            }
             Metric::Tpz => "TPZ (s), time in the target's personal zone",
             Metric::Tprz => "TPrZ (s), time intruding on a pedestrian's privacy zone",
             Metric::Apt => "APT (ms), planning time per step",
@@ -65,6 +72,7 @@ impl Metric {
             Metric::Tsr => r.tsr,
             Metric::Tvr => r.tvr,
             Metric::Cvr => r.cvr,
+            Metric::CvrAtFault => r.cvr_at_fault,
             Metric::Tpz => r.tpz_s,
             Metric::Tprz => r.tprz_s,
             Metric::Apt => r.apt_ms,
@@ -322,7 +330,7 @@ pub fn plot(rows: &[Row], methods: &[Method], metric: Metric) -> String {
         .flat_map(|s| s.3.iter().map(|p| p.1))
         .fold(0.0f64, f64::max);
     let ymax = match metric {
-        Metric::Tsr | Metric::Tvr | Metric::Cvr => 100.0,
+        Metric::Tsr | Metric::Tvr | Metric::Cvr | Metric::CvrAtFault => 100.0,
         _ => (ymax * 1.1).max(1e-3),
     };
     let (dmin, dmax) = (

@@ -25,6 +25,9 @@ pub struct Row {
     pub tvr: f64,
     /// Collision-free rate, %.
     pub cvr: f64,
+    /// Share of episodes not ended by a collision that was the robot's fault, %
+    /// ([`Metrics::cv_at_fault`]; ≥ `cvr`).
+    pub cvr_at_fault: f64,
     /// Task success rate, %.
     pub tsr: f64,
     /// Time in the target's personal zone, s.
@@ -137,6 +140,7 @@ pub fn aggregate(methods: &[Method], eps: &[EpisodeRecord]) -> Vec<Row> {
                 episodes: ms.len(),
                 tvr: 100.0 * mean(&|m| m.tvr),
                 cvr: 100.0 * mean(&|m| m.cv),
+                cvr_at_fault: 100.0 * mean(&|m| m.cv_at_fault),
                 tsr: 100.0 * mean(&|m| m.ts),
                 tpz_s: mean(&|m| m.tpz_s),
                 tprz_s: mean(&|m| m.tprz_s),

@@ -257,3 +257,50 @@ fn a_move_off_the_map_is_refused() {
     }
     assert!(w.robot.x <= 30.0);
 }
+
+/// Drives a fixed command.
+struct Constant(adap_rpf::Command);
+
+impl follow_bench::methods::Controller for Constant {
+    fn plan(&mut self, _: &follow_bench::methods::Input<'_>) -> adap_rpf::Command {
+        self.0
+    }
+    fn snapshot(&self) -> follow_bench::methods::Snapshot {
+        follow_bench::methods::Snapshot::default()
+    }
+}
+
+#[test]
+fn a_collision_is_judged_at_fault_by_the_crowd_benchmarks_rule() {
+    use follow_bench::episode::{run_with, Options};
+    // The target (who ignores the robot) walks back through a robot that stands: a
+    // collision (CVR 0), not the robot's fault.
+    let walk_in = Scenario {
+        name: "walk-in".into(),
+        kind: Kind::Crowd,
+        robot: (15.0, 15.0, 0.0),
+        target_start: V2::new(18.0, 15.0),
+        target_goal: V2::new(4.0, 15.0),
+        humans: vec![],
+    };
+    let stand = || Box::new(Constant(adap_rpf::Command::new(0.0, 0.0)));
+    let opt = Options::default();
+    let m = run_with(&walk_in, stand(), &opt).metrics;
+    assert_eq!((m.hit, m.cv, m.cv_at_fault), (Some(0), 0.0, 1.0), "{m:?}");
+    // The same while backing away slower than the target walks: still not at fault.
+    let back = Box::new(Constant(adap_rpf::Command::new(-0.2, 0.0)));
+    let m = run_with(&walk_in, back, &opt).metrics;
+    assert_eq!((m.hit, m.cv, m.cv_at_fault), (Some(0), 0.0, 1.0), "{m:?}");
+    // A robot driving at 1 m/s into a target who stands at its goal: at fault.
+    let standing = Scenario {
+        target_start: V2::new(18.0, 15.0),
+        target_goal: V2::new(18.0, 15.0),
+        ..walk_in
+    };
+    let drive = Box::new(Constant(adap_rpf::Command::new(1.0, 0.0)));
+    let m = run_with(&standing, drive, &opt).metrics;
+    assert_eq!((m.hit, m.cv, m.cv_at_fault), (Some(0), 0.0, 0.0), "{m:?}");
+    // No collision: both 1.
+    let m = run_with(&standing, stand(), &opt).metrics;
+    assert_eq!((m.hit, m.cv, m.cv_at_fault), (None, 1.0, 1.0), "{m:?}");
+}
