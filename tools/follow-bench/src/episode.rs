@@ -57,6 +57,10 @@ pub struct Metrics {
     /// 0.1 m/s and driving toward the person, or the person standing). A person walking
     /// into a robot that stands, reverses away or turns on the spot is not its fault.
     pub cv_at_fault: f64,
+    /// 1 unless the collision that ended the episode happened while the robot moved faster
+    /// than 0.1 m/s, in any direction ([`crate::crowds::AT_FAULT_SPEED`]; the crowd
+    /// benchmark's "moving contact", the stricter count).
+    pub cv_moving: f64,
 }
 
 /// The metrics of an episode from its per-step facts (ended by a collision or after
@@ -86,6 +90,7 @@ pub fn metrics(facts: &[StepFacts], max_steps: u32) -> Metrics {
         hit: None,
         hit_speed: 0.0,
         cv_at_fault: 1.0,
+        cv_moving: 1.0,
     }
 }
 
@@ -335,6 +340,11 @@ pub fn run_with(sc: &Scenario, mut ctl: Box<dyn Controller>, opt: &Options) -> O
         m.hit = Some(h);
         m.hit_speed = v;
         m.cv_at_fault = if fault { 0.0 } else { 1.0 };
+        m.cv_moving = if v.abs() > crate::crowds::AT_FAULT_SPEED {
+            0.0
+        } else {
+            1.0
+        };
     }
     Outcome {
         metrics: m,

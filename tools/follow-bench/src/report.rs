@@ -16,6 +16,8 @@ pub enum Metric {
     Tvr,
     /// Collision-free rate, %.
     Cvr,
+    /// Episodes not ended by a contact while the robot moved, % (not a paper metric).
+    CvrMoving,
     /// Episodes not ended by a contact that was the robot's fault, % (not a paper metric).
     CvrAtFault,
     /// Personal-zone time, s.
@@ -28,10 +30,11 @@ pub enum Metric {
 
 impl Metric {
     /// All metrics.
-    pub const ALL: [Metric; 7] = [
+    pub const ALL: [Metric; 8] = [
         Metric::Tsr,
         Metric::Tvr,
         Metric::Cvr,
+        Metric::CvrMoving,
         Metric::CvrAtFault,
         Metric::Tpz,
         Metric::Tprz,
@@ -44,6 +47,7 @@ impl Metric {
             Metric::Tsr => "tsr",
             Metric::Tvr => "tvr",
             Metric::Cvr => "cvr",
+            Metric::CvrMoving => "cvr-moving",
             Metric::CvrAtFault => "cvr-at-fault",
             Metric::Tpz => "tpz",
             Metric::Tprz => "tprz",
@@ -57,6 +61,9 @@ impl Metric {
             Metric::Tsr => "TSR (%), target visible at the final step and no collision",
             Metric::Tvr => "TVR (%), visible steps / max_steps",
             Metric::Cvr => "CVR (%), collision-free episodes",
+            Metric::CvrMoving => {
+                "CVR moving (%), episodes not ended by a contact while the robot moved faster than 0.1 m/s"
+            }
             Metric::CvrAtFault => {
                 "CVR at fault (%), episodes not ended by a contact that was the robot's fault (robot faster than 0.1 m/s toward the person, or the person standing)"
             }
@@ -72,6 +79,7 @@ impl Metric {
             Metric::Tsr => r.tsr,
             Metric::Tvr => r.tvr,
             Metric::Cvr => r.cvr,
+            Metric::CvrMoving => r.cvr_moving,
             Metric::CvrAtFault => r.cvr_at_fault,
             Metric::Tpz => r.tpz_s,
             Metric::Tprz => r.tprz_s,
@@ -330,7 +338,7 @@ pub fn plot(rows: &[Row], methods: &[Method], metric: Metric) -> String {
         .flat_map(|s| s.3.iter().map(|p| p.1))
         .fold(0.0f64, f64::max);
     let ymax = match metric {
-        Metric::Tsr | Metric::Tvr | Metric::Cvr | Metric::CvrAtFault => 100.0,
+        Metric::Tsr | Metric::Tvr | Metric::Cvr | Metric::CvrMoving | Metric::CvrAtFault => 100.0,
         _ => (ymax * 1.1).max(1e-3),
     };
     let (dmin, dmax) = (

@@ -28,6 +28,9 @@ pub struct Row {
     /// Share of episodes not ended by a collision that was the robot's fault, %
     /// ([`Metrics::cv_at_fault`]; ≥ `cvr`).
     pub cvr_at_fault: f64,
+    /// Share of episodes not ended by a collision while the robot moved faster than
+    /// 0.1 m/s, % ([`Metrics::cv_moving`]; between `cvr` and `cvr_at_fault`).
+    pub cvr_moving: f64,
     /// Task success rate, %.
     pub tsr: f64,
     /// Time in the target's personal zone, s.
@@ -141,6 +144,7 @@ pub fn aggregate(methods: &[Method], eps: &[EpisodeRecord]) -> Vec<Row> {
                 tvr: 100.0 * mean(&|m| m.tvr),
                 cvr: 100.0 * mean(&|m| m.cv),
                 cvr_at_fault: 100.0 * mean(&|m| m.cv_at_fault),
+                cvr_moving: 100.0 * mean(&|m| m.cv_moving),
                 tsr: 100.0 * mean(&|m| m.ts),
                 tpz_s: mean(&|m| m.tpz_s),
                 tprz_s: mean(&|m| m.tprz_s),

@@ -286,11 +286,17 @@ fn a_collision_is_judged_at_fault_by_the_crowd_benchmarks_rule() {
     let stand = || Box::new(Constant(adap_rpf::Command::new(0.0, 0.0)));
     let opt = Options::default();
     let m = run_with(&walk_in, stand(), &opt).metrics;
-    assert_eq!((m.hit, m.cv, m.cv_at_fault), (Some(0), 0.0, 1.0), "{m:?}");
+    assert_eq!(
+        (m.hit, m.cv, m.cv_at_fault, m.cv_moving),
+        (Some(0), 0.0, 1.0, 1.0),
+        "{m:?}"
+    );
     // The same while backing away slower than the target walks: still not at fault.
     let back = Box::new(Constant(adap_rpf::Command::new(-0.2, 0.0)));
     let m = run_with(&walk_in, back, &opt).metrics;
     assert_eq!((m.hit, m.cv, m.cv_at_fault), (Some(0), 0.0, 1.0), "{m:?}");
+    // ... but moving (0.2 m/s > 0.1): a moving contact.
+    assert_eq!(m.cv_moving, 0.0, "{m:?}");
     // A robot driving at 1 m/s into a target who stands at its goal: at fault.
     let standing = Scenario {
         target_start: V2::new(18.0, 15.0),
@@ -299,8 +305,16 @@ fn a_collision_is_judged_at_fault_by_the_crowd_benchmarks_rule() {
     };
     let drive = Box::new(Constant(adap_rpf::Command::new(1.0, 0.0)));
     let m = run_with(&standing, drive, &opt).metrics;
-    assert_eq!((m.hit, m.cv, m.cv_at_fault), (Some(0), 0.0, 0.0), "{m:?}");
+    assert_eq!(
+        (m.hit, m.cv, m.cv_at_fault, m.cv_moving),
+        (Some(0), 0.0, 0.0, 0.0),
+        "{m:?}"
+    );
     // No collision: both 1.
     let m = run_with(&standing, stand(), &opt).metrics;
-    assert_eq!((m.hit, m.cv, m.cv_at_fault), (None, 1.0, 1.0), "{m:?}");
+    assert_eq!(
+        (m.hit, m.cv, m.cv_at_fault, m.cv_moving),
+        (None, 1.0, 1.0, 1.0),
+        "{m:?}"
+    );
 }
