@@ -378,7 +378,8 @@ pub struct SampleConfig {
     /// itself (the paper and the reference: a point behind the target's present position,
     /// looking at its predicted one); `true` at the candidate moved on with the target, by
     /// the target's predicted displacement to that step, which is where the following
-    /// trajectory (Sec. III-B.3) puts the robot then.
+    /// trajectory (Sec. III-B.3) puts the robot then. Only the occlusion term moves; the
+    /// proximity term keeps looking from the candidate at its arrival step.
     pub camera_follows_target: bool,
     /// Height of the virtual panoramic camera, m (reference 0.5).
     pub camera_height: f32,

@@ -361,14 +361,18 @@ mod tests {
     use crate::predict::{ConstantVelocity, TrackTable};
     use crate::types::{Instant, PersonObs};
 
-    /// The target (id 1) at the origin walking +x at `speed`, one person (id 2) standing
-    /// at `ped`; predictions over the default horizon.
+    /// Where the target (id 1) starts.
+    const T0: Vec2 = Vec2::new(1.0, 0.5);
+
+    /// The target at [`T0`] walking +x at `speed`, one person (id 2) standing at `T0 +
+    /// ped`; predictions over the default horizon (2.5 s).
     fn scene(cfg: &PlannerConfig, speed: f32, ped: Vec2) -> Predictions {
         let mut table = TrackTable::new();
         let now = Instant::from_millis(0);
+        let q = T0 + ped;
         let seen = [
-            PersonObs::new(1, 0.0, 0.0).with_velocity(speed, 0.0),
-            PersonObs::new(2, ped.x, ped.y).with_velocity(0.0, 0.0),
+            PersonObs::new(1, T0.x, T0.y).with_velocity(speed, 0.0),
+            PersonObs::new(2, q.x, q.y).with_velocity(0.0, 0.0),
         ];
         table.update(now, &seen, Vec2::zeros(), Some(1));
         let cvm =
@@ -378,32 +382,48 @@ mod tests {
         preds
     }
 
+    /// The occlusion term of the candidate at `T0 + c`.
     fn occlusion(cfg: &PlannerConfig, preds: &Predictions, c: Vec2) -> f32 {
         let target = preds.target().unwrap();
         Sampler::new()
-            .evaluate(cfg, c, PI, preds, target, Vec2::new(-3.0, 0.0), None)
+            .evaluate(
+                cfg,
+                T0 + c,
+                PI,
+                preds,
+                target,
+                T0 - Vec2::new(3.0, 0.0),
+                None,
+            )
             .terms[term::OCC]
     }
 
     #[test]
     fn the_occlusion_camera_can_follow_the_target_along_its_prediction() {
-        let mut cfg = PlannerConfig::default();
-        let c = Vec2::new(-1.5, 0.0);
-        // Someone standing 1 m ahead of the candidate, behind the walking target: in the
-        // line of sight from the candidate to the target's predicted position (2.5 m
-        // ahead at t + N), but behind the camera that has moved on with the target.
-        let behind = scene(&cfg, 1.0, Vec2::new(-0.5, 0.0));
-        assert!(occlusion(&cfg, &behind, c) > 0.01);
-        cfg.sample.camera_follows_target = true;
-        assert_eq!(occlusion(&cfg, &behind, c), 0.0);
-        // Someone standing between the moved camera (1.0, 0) and the target (2.5, 0).
-        let ahead = scene(&cfg, 1.0, Vec2::new(1.8, 0.0));
-        assert!(occlusion(&cfg, &ahead, c) > 0.1);
+        let fixed = PlannerConfig::default();
+        let mut moving = fixed;
+        moving.sample.camera_follows_target = true;
+        let occ = |cfg: &PlannerConfig, speed: f32, ped: (f32, f32), c: (f32, f32)| {
+            occlusion(
+                cfg,
+                &scene(cfg, speed, Vec2::new(ped.0, ped.1)),
+                Vec2::new(c.0, c.1),
+            )
+        };
+        // Offsets from the target's start; it walks 2.5 m along +x by t + N.
+        // Someone standing 1 m ahead of a candidate straight behind the walking target:
+        // in the candidate's line of sight to the target's predicted position, behind the
+        // camera that has moved on with the target.
+        assert!(occ(&fixed, 1.0, (-0.5, 0.0), (-1.5, 0.0)) > 0.03);
+        assert_eq!(occ(&moving, 1.0, (-0.5, 0.0), (-1.5, 0.0)), 0.0);
+        // A candidate 2.5 m to the target's left: the moved camera (2.5, 2.5) looks
+        // straight down at the target (2.5, 0) past someone standing at (2.5, 1.2); from
+        // the candidate itself they stand well to the side of the target.
+        assert_eq!(occ(&fixed, 1.0, (2.5, 1.2), (0.0, 2.5)), 0.0);
+        assert!(occ(&moving, 1.0, (2.5, 1.2), (0.0, 2.5)) > 0.1);
         // A standing target: the camera does not move, the same cost either way.
-        let still = scene(&cfg, 0.0, Vec2::new(-0.5, 0.3));
-        let moved = occlusion(&cfg, &still, c);
-        cfg.sample.camera_follows_target = false;
-        assert_eq!(occlusion(&cfg, &still, c), moved);
-        assert!(moved > 0.01);
+        let still = occ(&fixed, 0.0, (-0.5, 0.3), (-1.5, 0.0));
+        assert!(still > 0.1);
+        assert_eq!(occ(&moving, 0.0, (-0.5, 0.3), (-1.5, 0.0)), still);
     }
 }

@@ -651,6 +651,9 @@ pub fn run_episode(
         }
     }
     m.bench = metrics(&facts, ep.steps);
+    // This run's own contact judgement (every contact, judged at its onset).
+    m.bench.cv_at_fault = if m.at_fault { 0.0 } else { 1.0 };
+    m.bench.cv_moving = if m.moving_contact { 0.0 } else { 1.0 };
     let last_visible = facts.last().is_some_and(|f| f.visible);
     m.ts = if last_visible && !m.at_fault {
         1.0

@@ -1,6 +1,6 @@
 //! One episode: a scenario, a method, the world loop and the six metrics.
 
-use crate::geom::V2;
+use crate::geom::{footprint_distance, V2};
 use crate::methods::{Controller, Input, Method, Snapshot, TARGET_ID};
 use crate::observe::{Detection, NoiseParams, ObservationMode, Observer};
 use crate::scenario::Scenario;
@@ -54,8 +54,11 @@ pub struct Metrics {
     pub hit_speed: f64,
     /// 1 unless the collision that ended the episode was the robot's fault by the crowd
     /// benchmark's rule ([`crate::crowds::contact_at_fault`]: the robot moving faster than
-    /// 0.1 m/s and driving toward the person, or the person standing). A person walking
-    /// into a robot that stands, reverses away or turns on the spot is not its fault.
+    /// 0.1 m/s and either driving toward the person or touching someone standing), for
+    /// anyone in contact then, each with the velocity they moved with in that step (after
+    /// the benchmark's contact rule, which stops someone nearly touching the robot). A
+    /// person walking into a robot that stands, or that reverses away or turns without
+    /// driving toward them, is not its fault (the rule does not read a turn's sweep).
     pub cv_at_fault: f64,
     /// 1 unless the collision that ended the episode happened while the robot moved faster
     /// than 0.1 m/s, in any direction ([`crate::crowds::AT_FAULT_SPEED`]; the crowd
@@ -303,13 +306,14 @@ pub fn run_with(sc: &Scenario, mut ctl: Box<dyn Controller>, opt: &Options) -> O
         let hit = world.robot_collision();
         let collision = hit.is_some();
         if let Some(h) = hit {
-            let vel = world
-                .velocities()
-                .get(h)
-                .copied()
-                .unwrap_or(V2::new(0.0, 0.0));
-            let (fault, _) = crate::crowds::contact_at_fault(&world.robot, pos[h], vel);
-            hit_info = Some((h, world.robot.v, fault));
+            // Everyone in contact is judged (the episode ends here); each with the velocity
+            // they moved with in this step.
+            let r = &world.robot;
+            let fault = world.people.iter().any(|p| {
+                footprint_distance(r.x, r.y, r.theta, p.pos) <= PERSON_RADIUS
+                    && crate::crowds::contact_at_fault(r, p.pos, p.vel).0
+            });
+            hit_info = Some((h, r.v, fault));
         }
         facts.push(StepFacts {
             visible,

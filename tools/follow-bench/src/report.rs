@@ -65,7 +65,7 @@ impl Metric {
                 "CVR moving (%), episodes not ended by a contact while the robot moved faster than 0.1 m/s"
             }
             Metric::CvrAtFault => {
-                "CVR at fault (%), episodes not ended by a contact that was the robot's fault (robot faster than 0.1 m/s toward the person, or the person standing)"
+                "CVR at fault (%), episodes not ended by a contact that was the robot's fault (robot faster than 0.1 m/s and driving toward the person or touching someone standing)"
             }
             Metric::Tpz => "TPZ (s), time in the target's personal zone",
             Metric::Tprz => "TPrZ (s), time intruding on a pedestrian's privacy zone",

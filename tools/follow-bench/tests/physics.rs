@@ -301,10 +301,25 @@ fn a_collision_is_judged_at_fault_by_the_crowd_benchmarks_rule() {
     let standing = Scenario {
         target_start: V2::new(18.0, 15.0),
         target_goal: V2::new(18.0, 15.0),
-        ..walk_in
+        ..walk_in.clone()
     };
     let drive = Box::new(Constant(adap_rpf::Command::new(1.0, 0.0)));
     let m = run_with(&standing, drive, &opt).metrics;
+    assert_eq!(
+        (m.hit, m.cv, m.cv_at_fault, m.cv_moving),
+        (Some(0), 0.0, 0.0, 0.0),
+        "{m:?}"
+    );
+    // Creeping at 0.12 m/s past someone standing ahead and to the side: the corner
+    // reaches them although the robot hardly drives toward them (0.09 m/s from its
+    // centre); touching someone standing while moving is its fault.
+    let beside = Scenario {
+        target_start: V2::new(15.9, 15.56),
+        target_goal: V2::new(15.9, 15.56),
+        ..standing.clone()
+    };
+    let creep = Box::new(Constant(adap_rpf::Command::new(0.12, 0.0)));
+    let m = run_with(&beside, creep, &opt).metrics;
     assert_eq!(
         (m.hit, m.cv, m.cv_at_fault, m.cv_moving),
         (Some(0), 0.0, 0.0, 0.0),
