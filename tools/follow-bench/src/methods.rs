@@ -143,6 +143,20 @@ pub trait Controller: Send {
     fn snapshot(&self) -> Snapshot;
 }
 
+/// A controller that drives one fixed command whatever it is told (tests of the
+/// benchmarks' physics and contact rules).
+#[derive(Debug, Clone, Copy)]
+pub struct Constant(pub Command);
+
+impl Controller for Constant {
+    fn plan(&mut self, _: &Input<'_>) -> Command {
+        self.0
+    }
+    fn snapshot(&self) -> Snapshot {
+        Snapshot::default()
+    }
+}
+
 /// The target's track id in every observation.
 pub const TARGET_ID: u32 = 0;
 

@@ -8,7 +8,7 @@ use follow_bench::crowds::{
     contact_at_fault, episode_of, episodes, run_episode, run_method, CrowdEpisode, CrowdOptions,
 };
 use follow_bench::geom::V2;
-use follow_bench::methods::{Controller, Input, Method, Snapshot};
+use follow_bench::methods::{Constant, Method};
 use follow_bench::observe::ObservationMode;
 use std::path::PathBuf;
 
@@ -245,18 +245,6 @@ fn the_episode_rule() {
                 assert!(t.duration() >= 8.0 && t.displacement() >= 5.0);
             }
         }
-    }
-}
-
-/// Drives a fixed command.
-struct Constant(Command);
-
-impl Controller for Constant {
-    fn plan(&mut self, _: &Input<'_>) -> Command {
-        self.0
-    }
-    fn snapshot(&self) -> Snapshot {
-        Snapshot::default()
     }
 }
 

@@ -258,21 +258,10 @@ fn a_move_off_the_map_is_refused() {
     assert!(w.robot.x <= 30.0);
 }
 
-/// Drives a fixed command.
-struct Constant(adap_rpf::Command);
-
-impl follow_bench::methods::Controller for Constant {
-    fn plan(&mut self, _: &follow_bench::methods::Input<'_>) -> adap_rpf::Command {
-        self.0
-    }
-    fn snapshot(&self) -> follow_bench::methods::Snapshot {
-        follow_bench::methods::Snapshot::default()
-    }
-}
-
 #[test]
 fn a_collision_is_judged_at_fault_by_the_crowd_benchmarks_rule() {
     use follow_bench::episode::{run_with, Options};
+    use follow_bench::methods::Constant;
     // The target (who ignores the robot) walks back through a robot that stands: a
     // collision (CVR 0), not the robot's fault.
     let walk_in = Scenario {
