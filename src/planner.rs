@@ -7,7 +7,7 @@ use crate::capacity::{MAX_HORIZON, MAX_KEEPOUTS};
 use crate::config::{ConfigError, OcclusionConfig, PlannerConfig};
 use crate::critic::{MppiCritic, SampleCritic};
 use crate::mppi::{KeepOut, Mppi, MppiStats};
-use crate::predict::{ConstantVelocity, Predictions, TrackTable, UpdateReport};
+use crate::predict::{Predictions, TrackTable, UpdateReport};
 use crate::sample::{goal_trajectory, Choice, Sampler};
 use crate::types::{Command, Instant, Observation, Vec2};
 
@@ -167,11 +167,10 @@ pub struct Planner {
     /// The last cycle whose scan was blind (someone over the sensor), for
     /// `guard.blind_hold_ms`.
     last_blind: Option<Instant>,
-    /// The running estimate of the detector's noise (`predict.auto_smooth`,
-    /// `guard.noise_sigmas`).
-    noise: crate::predict::noise::NoiseEstimate,
-    /// The running disagreement of reported velocities (`predict.reported_velocity_check`).
-    velocity_check: crate::predict::noise::NoiseEstimate,
+    /// The running estimates each cycle's prediction model is chosen from (the detector's
+    /// noise: `predict.auto_smooth`, `guard.noise_sigmas`; the reported velocities'
+    /// disagreement: `predict.reported_velocity_check`).
+    model: crate::predict::noise::ModelSelector,
 }
 
 impl Planner {
@@ -193,8 +192,7 @@ impl Planner {
             last_target: None,
             time_reversals: 0,
             last_blind: None,
-            noise: crate::predict::noise::NoiseEstimate::new(),
-            velocity_check: crate::predict::noise::NoiseEstimate::new(),
+            model: crate::predict::noise::ModelSelector::new(),
         })
     }
 
@@ -249,8 +247,7 @@ impl Planner {
         self.mppi.reset();
         self.last_time = None;
         self.last_blind = None;
-        self.noise = crate::predict::noise::NoiseEstimate::new();
-        self.velocity_check = crate::predict::noise::NoiseEstimate::new();
+        self.model = crate::predict::noise::ModelSelector::new();
     }
 
     fn finish(&mut self, command: Command, status: Status) -> Output {
@@ -281,7 +278,7 @@ impl Planner {
             return cmd;
         }
         // The person's position uncertainty, from the detections' estimated noise.
-        if let Some(sigma) = self.noise.get() {
+        if let Some(sigma) = self.model.noise() {
             let extra = g.noise_sigmas * sigma;
             if extra.is_finite() && extra > 0.0 {
                 g.margin += extra;
@@ -367,26 +364,12 @@ impl Planner {
         self.diag.tracks = self
             .tracks
             .update(obs.time, obs.people, robot, obs.target_id);
-        let noise = if cfg.predict.auto_smooth > 0.0 || cfg.guard.noise_sigmas > 0.0 {
-            self.noise
-                .observe(&self.tracks, cfg.predict.history, obs.time)
-        } else {
-            None
-        };
-        self.diag.noise = noise;
-        let base = ConstantVelocity::from_config(&cfg);
-        let adapted = base.adapted(noise, cfg.predict.auto_smooth);
-        self.diag.smoothed = adapted != base;
-        let (cvm, disagreement) = crate::predict::noise::check_reported(
-            adapted,
-            &mut self.velocity_check,
-            cfg.predict.reported_velocity_check,
-            &self.tracks,
-            cfg.predict.history,
-            obs.time,
-        );
-        self.diag.velocity_disagreement = disagreement;
-        self.diag.reported_ignored = cvm != adapted;
+        let model = self.model.select(&cfg, &self.tracks, obs.time);
+        self.diag.noise = model.noise;
+        self.diag.smoothed = model.smoothed;
+        self.diag.velocity_disagreement = model.velocity_disagreement;
+        self.diag.reported_ignored = model.reported_ignored;
+        let cvm = model.cvm;
         self.preds
             .compute(&self.tracks, &cvm, obs.time, cfg.dt(), steps, obs.target_id);
         let interaction = crate::predict::interact::Interaction {

@@ -260,6 +260,88 @@ pub fn check_reported(
     }
 }
 
+/// A cycle's prediction model, as [`ModelSelector::select`] chose it, and why.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleModel {
+    /// The model to predict with.
+    pub cvm: ConstantVelocity,
+    /// The running detector-noise estimate, m (None when neither `predict.auto_smooth`
+    /// nor `guard.noise_sigmas` asks for it, or before the first estimate).
+    pub noise: Option<f32>,
+    /// The noise switched the model to the smoothing Kalman filter (`predict.auto_smooth`).
+    pub smoothed: bool,
+    /// The reported velocities' running disagreement, m/s ([`check_reported`]).
+    pub velocity_disagreement: Option<f32>,
+    /// The reported velocities are ignored this cycle.
+    pub reported_ignored: bool,
+}
+
+/// The running estimates the planner chooses each cycle's model from: the detector's noise
+/// (`predict.auto_smooth`, `guard.noise_sigmas`) and the reported velocities' disagreement
+/// (`predict.reported_velocity_check`). The planner owns one; the benchmark's baselines
+/// and prediction probe own one each, so that they predict exactly as the planner does.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelSelector {
+    noise: NoiseEstimate,
+    velocity_check: NoiseEstimate,
+}
+
+impl ModelSelector {
+    /// No estimates yet.
+    pub const fn new() -> Self {
+        Self {
+            noise: NoiseEstimate::new(),
+            velocity_check: NoiseEstimate::new(),
+        }
+    }
+
+    /// The running detector-noise estimate, m (as of the last [`ModelSelector::select`]).
+    pub fn noise(&self) -> Option<f32> {
+        self.noise.get()
+    }
+
+    /// This cycle's model: `cfg`'s constant-velocity model ([`ConstantVelocity::from_config`]),
+    /// adapted to the estimated noise ([`ConstantVelocity::adapted`]), its reported
+    /// velocities checked ([`check_reported`]); both estimates take this cycle's `table` at
+    /// `time`.
+    pub fn select(
+        &mut self,
+        cfg: &crate::config::PlannerConfig,
+        table: &TrackTable,
+        time: Instant,
+    ) -> CycleModel {
+        let p = &cfg.predict;
+        let noise = if p.auto_smooth > 0.0 || cfg.guard.noise_sigmas > 0.0 {
+            self.noise.observe(table, p.history, time)
+        } else {
+            None
+        };
+        let base = ConstantVelocity::from_config(cfg);
+        let adapted = base.adapted(noise, p.auto_smooth);
+        let (cvm, velocity_disagreement) = check_reported(
+            adapted,
+            &mut self.velocity_check,
+            p.reported_velocity_check,
+            table,
+            p.history,
+            time,
+        );
+        CycleModel {
+            cvm,
+            noise,
+            smoothed: adapted != base,
+            velocity_disagreement,
+            reported_ignored: cvm != adapted,
+        }
+    }
+}
+
+impl Default for ModelSelector {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl Default for NoiseEstimate {
     fn default() -> Self {
         Self::new()

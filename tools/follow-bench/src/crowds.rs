@@ -25,7 +25,7 @@ use crate::geom::{footprint_distance, wrap, V2};
 use crate::methods::{Controller, Input, Method, TARGET_ID};
 use crate::observe::{Detection, ObservationMode, Observer};
 use crate::sim::{accelerate, lidar, Raster, Robot, DT, PERSON_RADIUS, ROBOT_ACC, ROBOT_VMAX};
-use adap_rpf::predict::{ConstantVelocity, Predictions, TrackTable};
+use adap_rpf::predict::{Predictions, TrackTable};
 use adap_rpf::{Command, Instant, PersonObs, PlannerConfig, Pose2, Vec2};
 
 /// Robot start: this far behind the target's start along its initial heading (Follow-Bench
@@ -379,15 +379,10 @@ fn drive(r: &mut Robot, v: f64, omega: f64) {
 struct PredictionProbe {
     tracks: TrackTable,
     preds: Predictions,
-    cvm: ConstantVelocity,
-    /// `predict.auto_smooth` and `predict.history`: the probe adapts its model to the
-    /// detections' noise exactly as the planner does.
-    auto_smooth: f32,
-    history: usize,
-    noise: adap_rpf::predict::noise::NoiseEstimate,
-    /// `predict.reported_velocity_check` and its running disagreement, as the planner's.
-    velocity_check_limit: f32,
-    velocity_check: adap_rpf::predict::noise::NoiseEstimate,
+    /// The configuration whose model is scored; the probe chooses each cycle's model
+    /// exactly as the planner does (`model`).
+    cfg: PlannerConfig,
+    model: adap_rpf::predict::noise::ModelSelector,
     dt: f32,
     steps: usize,
 }
@@ -399,12 +394,8 @@ impl PredictionProbe {
         Self {
             tracks,
             preds: Predictions::new(),
-            cvm: ConstantVelocity::from_config(cfg),
-            auto_smooth: cfg.predict.auto_smooth,
-            history: cfg.predict.history,
-            noise: adap_rpf::predict::noise::NoiseEstimate::new(),
-            velocity_check_limit: cfg.predict.reported_velocity_check,
-            velocity_check: adap_rpf::predict::noise::NoiseEstimate::new(),
+            cfg: *cfg,
+            model: adap_rpf::predict::noise::ModelSelector::new(),
             dt: cfg.dt(),
             steps: cfg.horizon,
         }
@@ -422,20 +413,7 @@ impl PredictionProbe {
         robot: Vec2,
     ) -> (u32, f64, f64, u64) {
         let rep = self.tracks.update(time, people, robot, Some(TARGET_ID));
-        let noise = if self.auto_smooth > 0.0 {
-            self.noise.observe(&self.tracks, self.history, time)
-        } else {
-            None
-        };
-        let cvm = self.cvm.adapted(noise, self.auto_smooth);
-        let (cvm, _) = adap_rpf::predict::noise::check_reported(
-            cvm,
-            &mut self.velocity_check,
-            self.velocity_check_limit,
-            &self.tracks,
-            self.history,
-            time,
-        );
+        let cvm = self.model.select(&self.cfg, &self.tracks, time).cvm;
         self.preds.compute(
             &self.tracks,
             &cvm,

@@ -6,7 +6,7 @@ use crate::geom::V2;
 use adap_rpf::capacity::{MAX_HORIZON, MAX_KEEPOUTS};
 use adap_rpf::critic::MppiCritic;
 use adap_rpf::mppi::{KeepOut, Mppi};
-use adap_rpf::predict::{ConstantVelocity, Predictions, TrackTable};
+use adap_rpf::predict::{Predictions, TrackTable};
 use adap_rpf::sample::goal_trajectory;
 use adap_rpf::{Command, Instant, Observation, PersonObs, Planner, PlannerConfig, Pose2, Vec2};
 
@@ -217,10 +217,8 @@ struct Tracker {
     goals: [Vec2; MAX_HORIZON],
     steps: usize,
     heading: Option<f32>,
-    /// The running detector-noise estimate (`predict.auto_smooth`), as the planner's.
-    noise: adap_rpf::predict::noise::NoiseEstimate,
-    /// The reported velocities' running disagreement (`predict.reported_velocity_check`).
-    velocity_check: adap_rpf::predict::noise::NoiseEstimate,
+    /// The running estimates its prediction model is chosen from, as the planner's.
+    model: adap_rpf::predict::noise::ModelSelector,
 }
 
 impl Tracker {
@@ -238,8 +236,7 @@ impl Tracker {
             goals: [Vec2::zeros(); MAX_HORIZON],
             steps: 0,
             heading: None,
-            noise: adap_rpf::predict::noise::NoiseEstimate::new(),
-            velocity_check: adap_rpf::predict::noise::NoiseEstimate::new(),
+            model: adap_rpf::predict::noise::ModelSelector::new(),
         }
     }
 
@@ -247,22 +244,8 @@ impl Tracker {
     fn observe(&mut self, i: &Input<'_>) -> Option<usize> {
         let robot = Vec2::new(i.robot.x, i.robot.y);
         self.tracks.update(i.time, i.people, robot, Some(TARGET_ID));
-        // The planner's predictions, `predict.auto_smooth` included.
-        let p = &self.cfg.predict;
-        let noise = if p.auto_smooth > 0.0 {
-            self.noise.observe(&self.tracks, p.history, i.time)
-        } else {
-            None
-        };
-        let cvm = ConstantVelocity::from_config(&self.cfg).adapted(noise, p.auto_smooth);
-        let (cvm, _) = adap_rpf::predict::noise::check_reported(
-            cvm,
-            &mut self.velocity_check,
-            p.reported_velocity_check,
-            &self.tracks,
-            p.history,
-            i.time,
-        );
+        // The planner's predictions, `predict.auto_smooth` and the velocity check included.
+        let cvm = self.model.select(&self.cfg, &self.tracks, i.time).cvm;
         self.preds.compute(
             &self.tracks,
             &cvm,
