@@ -8,7 +8,7 @@ mod common;
 
 use adap_rpf::capacity::{MAX_HORIZON, MAX_SAMPLES};
 use adap_rpf::critic::MppiCritic;
-use adap_rpf::mppi::{KeepOut, Mppi};
+use adap_rpf::mppi::{KeepOut, Mppi, Sight};
 use adap_rpf::{Observation, Planner, PlannerConfig, Vec2};
 use criterion::{criterion_group, Criterion};
 use std::hint::black_box;
@@ -32,6 +32,8 @@ fn worst_case() -> PlannerConfig {
     c.mppi.restart_seed = adap_rpf::config::RestartSeed::Detour;
     // The detector-noise estimate runs every cycle (the filter is on already).
     c.predict.auto_smooth = 0.05;
+    // The line-of-sight term (off by default) over every pedestrian near the sight line.
+    c.mppi.sight_radius = 0.8;
     c
 }
 
@@ -190,7 +192,10 @@ impl MppiRun {
         let t0 = Clock::now();
         self.mppi.set_map(cfg, self.with_map.then_some(&map));
         self.build += t0.elapsed().as_secs_f64();
-        let cmd = self.mppi.solve(cfg, crowd.robot, &goals, &keepouts);
+        let sight = Sight::new(cfg, &self.paths[0]);
+        let cmd = self
+            .mppi
+            .solve(cfg, crowd.robot, &goals, &keepouts, sight.as_ref());
         self.total += t0.elapsed().as_secs_f64();
         self.crowd.advance(black_box(cmd));
     }

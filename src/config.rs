@@ -469,6 +469,16 @@ pub struct MppiConfig {
     pub collision_radius: f32,
     /// Weight of that collision keep-out (same form as encroachment).
     pub w_collision: f32,
+    /// Radius of the line-of-sight term, m: at every step, each pedestrian predicted
+    /// between the rollout's position and the target's predicted position costs
+    /// `w_sight·max(0, r² − d⊥²)`, d⊥ their distance from that sight line
+    /// ([`crate::mppi::model::sight_cost`]); 0 disables it, the default. Not in the paper
+    /// (its occlusion term chooses the following point only): on the tuning data it kept
+    /// the target in view more often but cost contacts the robot was at fault for
+    /// (docs/benchmark.md), so a deployment measures before switching it on.
+    pub sight_radius: f32,
+    /// Weight of that line-of-sight term.
+    pub w_sight: f32,
     /// Distance from the pose's origin forward to the centre of the robot's footprint, m:
     /// keep-out distances are measured from there (0 = the origin, as in the paper).
     pub body_offset: f32,
@@ -529,6 +539,8 @@ impl Default for MppiConfig {
             w_target: 50.0,
             collision_radius: 0.8,
             w_collision: 1000.0,
+            sight_radius: 0.0,
+            w_sight: 5.0,
             body_offset: 0.0,
             map_keepout: true,
             map_clearance: 0.5,
@@ -911,6 +923,8 @@ impl PlannerConfig {
         non_negative("planner.mppi.w_target", m.w_target)?;
         non_negative("planner.mppi.collision_radius", m.collision_radius)?;
         non_negative("planner.mppi.w_collision", m.w_collision)?;
+        non_negative("planner.mppi.sight_radius", m.sight_radius)?;
+        non_negative("planner.mppi.w_sight", m.w_sight)?;
         finite("planner.mppi.body_offset", m.body_offset)?;
         if m.body_offset.abs() > 2.0 {
             return Err(ConfigError {

@@ -113,11 +113,15 @@ pub enum MppiCritic {
     /// The local map's keep-out (same form, per occupied cell, see [`crate::mppi::map`]),
     /// clearance `mppi.map_clearance`, weight `mppi.w_map`; its switch is `mppi.map_keepout`.
     Map,
+    /// The line of sight to the target: pedestrians predicted between the robot and the
+    /// target, nearer the sight line than `mppi.sight_radius` (0 = off, the default),
+    /// weight `mppi.w_sight` ([`crate::mppi::model::sight_cost`]; not in the paper).
+    Sight,
 }
 
 impl MppiCritic {
     /// Number of MPPI critics.
-    pub const COUNT: usize = 6;
+    pub const COUNT: usize = 7;
     /// Every MPPI critic, in the order of every per-critic array of MPPI.
     pub const ALL: [MppiCritic; Self::COUNT] = [
         Self::Goal,
@@ -126,6 +130,7 @@ impl MppiCritic {
         Self::Collision,
         Self::Effort,
         Self::Map,
+        Self::Sight,
     ];
 
     /// Position in [`Self::ALL`].
@@ -142,6 +147,7 @@ impl MppiCritic {
             Self::Collision => "collision",
             Self::Effort => "effort",
             Self::Map => "map",
+            Self::Sight => "sight",
         }
     }
 
@@ -154,6 +160,7 @@ impl MppiCritic {
             Self::Collision => m.w_collision,
             Self::Effort => m.w_u,
             Self::Map => m.w_map,
+            Self::Sight => m.w_sight,
         }
     }
 
@@ -167,6 +174,7 @@ impl MppiCritic {
             Self::Collision => c.collision,
             Self::Effort => c.effort,
             Self::Map => m.map_keepout,
+            Self::Sight => c.sight,
         }
     }
 
@@ -228,6 +236,8 @@ pub struct MppiCritics {
     pub collision: bool,
     /// [`MppiCritic::Effort`].
     pub effort: bool,
+    /// [`MppiCritic::Sight`] (on, but its radius `mppi.sight_radius` is 0 by default).
+    pub sight: bool,
 }
 
 impl MppiCritics {
@@ -238,6 +248,7 @@ impl MppiCritics {
         target_clearance: true,
         collision: true,
         effort: true,
+        sight: true,
     };
 }
 

@@ -6,7 +6,7 @@
 use crate::capacity::{MAX_HORIZON, MAX_KEEPOUTS};
 use crate::config::{ConfigError, OcclusionConfig, PlannerConfig};
 use crate::critic::{MppiCritic, SampleCritic};
-use crate::mppi::{KeepOut, Mppi, MppiStats};
+use crate::mppi::{KeepOut, Mppi, MppiStats, Sight};
 use crate::predict::{Predictions, TrackTable, UpdateReport};
 use crate::sample::{goal_trajectory, Choice, Sampler};
 use crate::types::{Command, Instant, Observation, Vec2};
@@ -488,10 +488,13 @@ impl Planner {
                 critic,
             });
         }
+        // The line of sight to the target's predicted path (`mppi.sight_radius`; off by
+        // default).
+        let sight = Sight::new(&cfg, &mppi_preds[target].path);
         let start = self.mppi.current();
         let cmd = self
             .mppi
-            .solve(&cfg, obs.robot, &self.diag.goals, &keepouts);
+            .solve(&cfg, obs.robot, &self.diag.goals, &keepouts, sight.as_ref());
         drop(keepouts);
         self.diag.mppi = *self.mppi.stats();
         let cmd = self.guard(&obs.robot, start, cmd);

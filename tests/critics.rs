@@ -34,6 +34,7 @@ fn without_mppi(cfg: &PlannerConfig, c: MppiCritic) -> PlannerConfig {
         MppiCritic::Collision => m.collision = false,
         MppiCritic::Effort => m.effort = false,
         MppiCritic::Map => cfg.mppi.map_keepout = false,
+        MppiCritic::Sight => m.sight = false,
     }
     cfg
 }
@@ -148,6 +149,9 @@ fn disabling_an_mppi_critic_changes_the_command_and_zeroes_its_cost() {
     // Room to reverse: with the default −0.2 m/s, backing away from the approaching target
     // saturates at the limit with and without the target clearance, hiding its effect.
     cfg.limits.v_min = -0.5;
+    // The line of sight is off by default (radius 0); on here, where the pedestrian stands
+    // between the robot and the target, 0.5 m from the sight line.
+    cfg.mppi.sight_radius = 0.8;
     let command = |p: &Planner| {
         (
             p.mppi().nominal_v()[0].to_bits(),
@@ -256,4 +260,60 @@ fn a_keepout_decay_weighs_far_predictions_less() {
     let v_off = speed(cfg, &crossing);
     let v_on = speed(decayed, &crossing);
     assert!(v_on > v_off + 0.05, "decayed {v_on} vs {v_off}");
+}
+
+/// `mppi.sight_radius`: the line-of-sight term moves the plan so that a pedestrian standing
+/// near the line from the robot to the target blocks less of it. The target walks ahead
+/// along +x, 3 m away; someone stands 1.5 m ahead, 0.25 m to the left of that line. The
+/// optimal rollout planned with the term has a smaller line-of-sight cost (summed over its
+/// steps, radius 0.8 m, the target's path known exactly here) than the one planned without.
+#[test]
+fn the_line_of_sight_term_keeps_a_pedestrian_off_the_sight_line() {
+    use adap_rpf::mppi::model::sight_cost;
+    let frames: Vec<Vec<PersonObs>> = (0..6)
+        .map(|k| {
+            let t = 0.1 * k as f32;
+            vec![
+                PersonObs::new(1, 3.0 + t, 0.0),
+                PersonObs::new(2, 1.5, 0.25),
+            ]
+        })
+        .collect();
+    let ped = Vec2::new(1.5, 0.25);
+    // The optimal rollout's line-of-sight cost (the target at 1 m/s from x = 3.5 at the
+    // last cycle) and the planner's own figure for it.
+    let blocked = |cfg: PlannerConfig| {
+        let p = run(cfg, &frames, None);
+        assert!(
+            p.diagnostics().mppi.steps > 0,
+            "{:?}",
+            p.diagnostics().status
+        );
+        let mut sum = 0.0;
+        for (k, q) in p.mppi().optimal()[1..].iter().enumerate() {
+            let g = Vec2::new(3.5 + 0.1 * (k + 1) as f32, 0.0);
+            sum += sight_cost((g.x - q.x, g.y - q.y), (ped.x - q.x, ped.y - q.y), 0.64);
+        }
+        let planned = p.diagnostics().mppi.optimal_critics[MppiCritic::Sight.index()];
+        (sum, planned)
+    };
+    let off = PlannerConfig::default();
+    let mut on = off;
+    on.mppi.sight_radius = 0.8;
+    // Strong enough to move this one plan clearly (the default weight nudges it).
+    on.mppi.w_sight = 50.0;
+    let (b_off, planned_off) = blocked(off);
+    let (b_on, planned_on) = blocked(on);
+    assert_eq!(planned_off, 0.0, "off by default");
+    // The planner's figure is this cost times the weight.
+    assert!(
+        (planned_on - on.mppi.w_sight * b_on).abs() <= 1e-3 * planned_on.max(1.0),
+        "{planned_on} vs {}",
+        on.mppi.w_sight * b_on
+    );
+    assert!(b_off > 0.5, "the scene must block the sight line: {b_off}");
+    assert!(
+        b_on < 0.95 * b_off,
+        "blocked {b_on} with the term, {b_off} without"
+    );
 }

@@ -6,9 +6,9 @@
 //! The sample count is rounded up to a whole chunk.
 
 use super::map::MapField;
-use super::model::{control_cost, effort, encroachment, goal_cost, unicycle_step};
+use super::model::{control_cost, effort, encroachment, goal_cost, sight_cost, unicycle_step};
 use super::noise::BANK_LEN;
-use super::KeepOut;
+use super::{KeepOut, Sight};
 use crate::capacity::{MAX_HORIZON, MAX_KEEPOUTS, MAX_SAMPLES};
 use crate::config::PlannerConfig;
 use crate::critic::MppiCritic;
@@ -190,14 +190,17 @@ impl Scratch {
     /// radius from the box around all samples at a step are skipped: exact pruning, their
     /// term is zero for every sample. The static map's keep-out cost (`map`, see
     /// [`super::map`]) is added in the same pass, at steps where the samples' box reaches a
-    /// non-zero penalty. Returns the number of (keep-out, step) pairs evaluated and the
-    /// number of steps at which the map was looked up.
+    /// non-zero penalty. With `sight`, the line-of-sight term ([`Sight`]) is added for the
+    /// pedestrians near the box around the samples and the target (pruned exactly too).
+    /// Returns the number of (keep-out, step) pairs evaluated and the number of steps at
+    /// which the map was looked up.
     pub(crate) fn rollout<const ACCEL: bool>(
         &mut self,
         p: &Params,
         start: Pose2,
         goals: &[Vec2; MAX_HORIZON],
         keepouts: &[KeepOut<'_>],
+        sight: Option<&Sight<'_>>,
         map: Option<&MapField>,
         u_v: &[f32; MAX_HORIZON],
         u_w: &[f32; MAX_HORIZON],
@@ -307,6 +310,39 @@ impl Scratch {
                     }
                     if let Some(m) = map_here {
                         m.add_cost(&bx, &by, &mut acc);
+                    }
+                    self.cost[ch] = acc;
+                }
+            }
+
+            // The line of sight (not in the paper): the pedestrians whose predicted position
+            // lies within the radius of the box around the samples and the target's predicted
+            // position can stand between the two (exact pruning, as for the keep-outs).
+            if let Some(si) = sight {
+                let g = si.target[t + 1];
+                let r = si.radius;
+                let (sx0, sx1) = (fold_min(&lo_x).min(g.x) - r, fold_max(&hi_x).max(g.x) + r);
+                let (sy0, sy1) = (fold_min(&lo_y).min(g.y) - r, fold_max(&hi_y).max(g.y) + r);
+                let mut no = 0;
+                for ko in keepouts
+                    .iter()
+                    .filter(|k| k.critic == MppiCritic::Encroachment)
+                {
+                    let q = ko.path[t + 1];
+                    if q.x > sx0 && q.x < sx1 && q.y > sy0 && q.y < sy1 && no < act.len() {
+                        act[no] = (q.x, q.y, 0.0, 0.0);
+                        no += 1;
+                    }
+                }
+                let (r2, wgt) = (r * r, si.weight);
+                for ch in 0..nch {
+                    let (xs, ys) = (&self.x[ch], &self.y[ch]);
+                    let mut acc = self.cost[ch];
+                    for &(qx, qy, _, _) in &act[..no] {
+                        for l in 0..LANES {
+                            let a = (g.x - xs[l], g.y - ys[l]);
+                            acc[l] += wgt * sight_cost(a, (qx - xs[l], qy - ys[l]), r2);
+                        }
                     }
                     self.cost[ch] = acc;
                 }

@@ -30,6 +30,34 @@ pub struct KeepOut<'a> {
     pub critic: MppiCritic,
 }
 
+/// The line of sight kept to the target ([`MppiCritic::Sight`], not in the paper): at every
+/// step, each person given with an encroachment keep-out (the pedestrians; the target's is
+/// its clearance) who stands between the rollout and the target's predicted position costs
+/// `weight·`[`model::sight_cost`] with radius `radius`.
+#[derive(Debug, Clone, Copy)]
+pub struct Sight<'a> {
+    /// The target's predicted position at steps 0..=N (index 0 = now).
+    pub target: &'a [Vec2; MAX_HORIZON + 1],
+    /// Distance from the sight line within which a pedestrian costs, m.
+    pub radius: f32,
+    /// Weight (the critic's effective weight).
+    pub weight: f32,
+}
+
+impl<'a> Sight<'a> {
+    /// The configured line of sight to `target`, or `None` when the term is off (radius
+    /// or effective weight zero).
+    pub fn new(cfg: &PlannerConfig, target: &'a [Vec2; MAX_HORIZON + 1]) -> Option<Self> {
+        let weight = MppiCritic::Sight.effective_weight(&cfg.mppi);
+        let radius = cfg.mppi.sight_radius;
+        (weight > 0.0 && radius > 0.0).then_some(Self {
+            target,
+            radius,
+            weight,
+        })
+    }
+}
+
 /// Work counters and costs of one MPPI solve.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct MppiStats {
@@ -261,13 +289,15 @@ impl Mppi {
     /// own around [`model::pursuit_seed`] (with `mppi.restart_seed = "detour"`: two groups,
     /// around [`model::detour_seed`] to the left and to the right); its updated sequence
     /// replaces U when [`restart_wins`] (of two that win, the cheaper; then [`Mppi::stats`]'
-    /// costs and ESS are that group's; its work counters count every group).
+    /// costs and ESS are that group's; its work counters count every group). `sight`, when
+    /// given, adds the line-of-sight term ([`Sight`]).
     pub fn solve(
         &mut self,
         cfg: &PlannerConfig,
         start: Pose2,
         goals: &[Vec2; MAX_HORIZON],
         keepouts: &[KeepOut<'_>],
+        sight: Option<&Sight<'_>>,
     ) -> Command {
         let steps = cfg.horizon.min(MAX_HORIZON);
         let k = cfg.mppi.samples.clamp(1, MAX_SAMPLES);
@@ -300,7 +330,7 @@ impl Mppi {
         let mut params =
             kernel::Params::from_config(cfg, (chunks - restart_chunks) * kernel::LANES, steps);
         params.current = (self.current.v, self.current.omega);
-        let warm = self.solve_group(&params, start, goals, keepouts, &offsets);
+        let warm = self.solve_group(&params, start, goals, keepouts, sight, &offsets);
         let (mut kept, mut pruned, mut map_steps) = (warm, warm.pruned, warm.map_steps);
         let mut samples = params.samples();
         let mut restarted = false;
@@ -323,7 +353,7 @@ impl Mppi {
                     model::pursuit_seed(cfg, start, goals, self.current, u_v, u_w);
                 }
                 samples += pr.samples();
-                let fresh = self.solve_group(&pr, start, goals, keepouts, &offsets);
+                let fresh = self.solve_group(&pr, start, goals, keepouts, sight, &offsets);
                 pruned += fresh.pruned;
                 map_steps += fresh.map_steps;
                 let wins = restart_wins(
@@ -383,16 +413,18 @@ impl Mppi {
         start: Pose2,
         goals: &[Vec2; MAX_HORIZON],
         keepouts: &[KeepOut<'_>],
+        sight: Option<&Sight<'_>>,
         offsets: &[(usize, usize); MAX_HORIZON],
     ) -> GroupResult {
         // The acceleration bound is a compile-time switch of the kernel (saves registers).
         let (pruned, map_steps, min_cost, ess) = if params.bounded_accel() {
-            self.iterate::<true>(params, start, goals, keepouts, offsets)
+            self.iterate::<true>(params, start, goals, keepouts, sight, offsets)
         } else {
-            self.iterate::<false>(params, start, goals, keepouts, offsets)
+            self.iterate::<false>(params, start, goals, keepouts, sight, offsets)
         };
         self.clamp_nominal(params.steps, &params.limits);
-        let (optimal_cost, optimal_critics) = self.rollout_optimal(params, start, goals, keepouts);
+        let (optimal_cost, optimal_critics) =
+            self.rollout_optimal(params, start, goals, keepouts, sight);
         GroupResult {
             pruned,
             map_steps,
@@ -412,12 +444,13 @@ impl Mppi {
         start: Pose2,
         goals: &[Vec2; MAX_HORIZON],
         keepouts: &[KeepOut<'_>],
+        sight: Option<&Sight<'_>>,
         offsets: &[(usize, usize); MAX_HORIZON],
     ) -> (u32, u32, f32, f32) {
         let (bank, s) = (&self.bank, &mut self.scratch);
         let map = Some(&self.map).filter(|m| m.active());
         let (pruned, map_steps) = s.rollout::<ACCEL>(
-            params, start, goals, keepouts, map, &self.u_v, &self.u_w, bank, offsets,
+            params, start, goals, keepouts, sight, map, &self.u_v, &self.u_w, bank, offsets,
         );
         let (min_cost, ess) = s.softmax(params);
         s.update::<ACCEL>(params, &mut self.u_v, &mut self.u_w, bank, offsets);
@@ -432,6 +465,7 @@ impl Mppi {
         start: Pose2,
         goals: &[Vec2; MAX_HORIZON],
         keepouts: &[KeepOut<'_>],
+        sight: Option<&Sight<'_>>,
     ) -> (f32, [f32; MppiCritic::COUNT]) {
         let mut parts = [0.0f32; MppiCritic::COUNT];
         let mut map_cost = 0.0;
@@ -463,6 +497,20 @@ impl Mppi {
             }
             if self.map.active() {
                 map_cost += self.map.penalty(bx, by);
+            }
+            if let Some(si) = sight {
+                let g = si.target[t + 1];
+                let a = (g.x - pose.x, g.y - pose.y);
+                let r2 = si.radius * si.radius;
+                for ko in keepouts
+                    .iter()
+                    .filter(|k| k.critic == MppiCritic::Encroachment)
+                {
+                    let q = ko.path[t + 1];
+                    let c = si.weight * model::sight_cost(a, (q.x - pose.x, q.y - pose.y), r2);
+                    cost += c;
+                    parts[MppiCritic::Sight.index()] += c;
+                }
             }
         }
         parts[MppiCritic::Map.index()] = map_cost;
@@ -538,7 +586,7 @@ mod tests {
         let (mut y_meet, mut restarts) = (f32::NAN, 0);
         for i in 0..40 {
             let (goals, path) = scene(i, x0);
-            let c = m.solve(&cfg, pose, &goals, &keepouts(&cfg, &path));
+            let c = m.solve(&cfg, pose, &goals, &keepouts(&cfg, &path), None);
             restarts += u32::from(m.stats().restarted);
             pose.x += c.v * libm::cosf(pose.theta) * 0.1;
             pose.y += c.v * libm::sinf(pose.theta) * 0.1;
@@ -585,6 +633,7 @@ mod tests {
             Pose2::new(0.0, 0.0, 0.0),
             &goals,
             &keepouts(&cfg, &path),
+            None,
         );
         (
             m.stats().restarted,
@@ -624,8 +673,8 @@ mod tests {
             let pose = Pose2::new(0.0, 0.0, 0.6);
             for i in 0..30 {
                 let (goals, path) = scene(i, 4.0);
-                let ca = a.solve(&with, pose, &goals, &keepouts(&with, &path));
-                let cb = b.solve(&without, pose, &goals, &keepouts(&without, &path));
+                let ca = a.solve(&with, pose, &goals, &keepouts(&with, &path), None);
+                let cb = b.solve(&without, pose, &goals, &keepouts(&without, &path), None);
                 assert_eq!(
                     (ca.v.to_bits(), ca.omega.to_bits()),
                     (cb.v.to_bits(), cb.omega.to_bits())
@@ -654,7 +703,7 @@ mod tests {
         let mut adopted = 0;
         for i in 0..30 {
             let (goals, path) = scene(i, 4.0);
-            let c = m.solve(&cfg, pose, &goals, &keepouts(&cfg, &path));
+            let c = m.solve(&cfg, pose, &goals, &keepouts(&cfg, &path), None);
             adopted += u32::from(m.stats().restarted);
             let mut q = pose;
             for t in 0..cfg.horizon {
@@ -712,6 +761,7 @@ mod tests {
                 Pose2::new(0.0, 0.0, 0.0),
                 &goals,
                 &keepouts(&cfg, &path),
+                None,
             );
             assert!(c.v.is_finite() && c.omega.is_finite());
             assert_eq!(

@@ -38,6 +38,22 @@ pub fn encroachment(d2: f32, d_safe2: f32) -> f32 {
     fast_max(d_safe2 - d2, 0.0)
 }
 
+/// One pedestrian's line-of-sight term (not in the paper): with `a` = target − robot and
+/// `b` = pedestrian − robot (the robot at its pose origin, where the sensor is), the
+/// pedestrian stands between the two when the projection s = a·b / |a|² lies in (0, 1),
+/// and then costs max(0, r² − d⊥²) with d⊥² = |b|² − s·(a·b) their squared distance from
+/// the sight line; `r2` = r². Zero otherwise, and for a target on top of the robot.
+#[inline(always)]
+pub fn sight_cost(a: (f32, f32), b: (f32, f32), r2: f32) -> f32 {
+    let aa = a.0 * a.0 + a.1 * a.1;
+    let ab = a.0 * b.0 + a.1 * b.1;
+    // Branch-free in the kernel's lanes: s outside (0, 1) selects zero.
+    let s = ab / fast_max(aa, 1e-6);
+    let d2 = b.0 * b.0 + b.1 * b.1 - s * ab;
+    let between = if s > 0.0 && s < 1.0 { 1.0 } else { 0.0 };
+    between * fast_max(r2 - d2, 0.0)
+}
+
 /// Per-step ratio of the keep-outs' weight along the horizon (not in the paper, whose
 /// Eq. 14 weighs every step alike): a keep-out at step k weighs its weight times
 /// `ratio`^k, `ratio` = exp(−dt/τ), so a prediction k·dt ahead counts exp(−k·dt/τ) (the
@@ -288,6 +304,26 @@ mod tests {
         let th = libm::atan2f(s, c);
         assert!((th - (core::f32::consts::FRAC_PI_2 + 0.157_079_64)).abs() < 1e-5);
         assert!((c * c + s * s - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn sight_cost_hand_values() {
+        // Target 4 m ahead; a person 1 m ahead, 0.3 m off the line: 0.64 − 0.09.
+        let c = sight_cost((4.0, 0.0), (1.0, 0.3), 0.64);
+        assert!((c - 0.55).abs() < 1e-6, "{c}");
+        // On the line: the full r².
+        assert!((sight_cost((4.0, 0.0), (2.0, 0.0), 0.64) - 0.64).abs() < 1e-6);
+        // Beyond the target, behind the robot, or farther than r from the line: nothing.
+        assert_eq!(sight_cost((4.0, 0.0), (4.5, 0.1), 0.64), 0.0);
+        assert_eq!(sight_cost((4.0, 0.0), (-0.5, 0.1), 0.64), 0.0);
+        assert_eq!(sight_cost((4.0, 0.0), (2.0, 0.9), 0.64), 0.0);
+        // Rotated: the same as the first.
+        let (c2, s2) = (0.6f32, 0.8f32);
+        let rot = |x: f32, y: f32| (c2 * x - s2 * y, s2 * x + c2 * y);
+        let r = sight_cost(rot(4.0, 0.0), rot(1.0, 0.3), 0.64);
+        assert!((r - 0.55).abs() < 1e-5, "{r}");
+        // A target on the robot: finite, zero.
+        assert_eq!(sight_cost((0.0, 0.0), (1.0, 0.0), 0.64), 0.0);
     }
 
     #[test]

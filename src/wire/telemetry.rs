@@ -39,7 +39,7 @@ pub struct TelemetryMsg {
     /// Their weighted total.
     pub total: f32,
     /// The optimal MPPI rollout's cost per critic ([`MppiCritic::ALL`]'s order: goal,
-    /// encroachment, target clearance, collision, effort, map), as bfloat16 (2 bytes each).
+    /// encroachment, target clearance, collision, effort, map, sight), as bfloat16 (2 bytes each).
     pub rollout_critics: [Bf16; MppiCritic::COUNT],
     /// Goal trajectory.
     pub goals: heapless::Vec<[f32; 2], MAX_HORIZON>,
@@ -241,7 +241,7 @@ mod tests {
             + 9
             + 20
             + 4
-            + 12
+            + 2 * MppiCritic::COUNT
             + 1
             + MAX_HORIZON * 8
             + 1
@@ -348,7 +348,8 @@ mod tests {
         // After 6 one-byte fields, planned, released, robot, two empty options, critics and
         // total: 6 + 8 + 8 + 12 + 2 + 20 + 4 = 60 bytes.
         assert_eq!(&buf[60..62], &[0x80, 0x3f]);
-        assert_eq!(n, 60 + 12 + 10); // then ten one-byte lengths and varints
+        // Then the other rollout critics, ten one-byte lengths and varints.
+        assert_eq!(n, 60 + 2 * MppiCritic::COUNT + 10);
     }
 
     #[test]

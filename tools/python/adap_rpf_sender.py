@@ -252,7 +252,8 @@ CONTROL_NAMES = {0: "waiting for robot", 1: "enabling", 2: "in control", 3: "RC"
 SAMPLE_CRITIC_NAMES = ("occlusion", "proximity", "distance", "travel", "stickiness")
 #: MPPI's critics (the optimal rollout's stage costs), in telemetry order
 #: (``rollout_critics``; src/critic.rs ``MppiCritic``).
-MPPI_CRITIC_NAMES = ("goal", "encroachment", "target_clearance", "collision", "effort", "map")
+MPPI_CRITIC_NAMES = ("goal", "encroachment", "target_clearance", "collision", "effort", "map",
+                     "sight")
 
 
 def fault_names(bits):
@@ -342,7 +343,7 @@ def parse_telemetry(body):
     ``planned`` [v, w], ``released`` [v, w], ``robot`` [x, y, theta], ``target`` [x, y] or
     None, ``point`` [x, y] or None, ``critics`` (the chosen candidate's weighted cost per
     critic, 5 floats, order ``SAMPLE_CRITIC_NAMES``), ``total`` (their sum),
-    ``rollout_critics`` (the optimal MPPI rollout's cost per critic, 6 floats from bfloat16,
+    ``rollout_critics`` (the optimal MPPI rollout's cost per critic, 7 floats from bfloat16,
     about 3 significant digits, order ``MPPI_CRITIC_NAMES``),
     ``goals`` [[x, y]...], ``optimal`` [[x, y, theta]...], ``people`` [[x, y]...],
     ``compute_us``, ``max_wake_late_us``, ``overruns``, ``rejected``, ``latched`` (fault bits

@@ -5,7 +5,7 @@
 use crate::geom::V2;
 use adap_rpf::capacity::{MAX_HORIZON, MAX_KEEPOUTS};
 use adap_rpf::critic::MppiCritic;
-use adap_rpf::mppi::{KeepOut, Mppi};
+use adap_rpf::mppi::{KeepOut, Mppi, Sight};
 use adap_rpf::predict::{Predictions, TrackTable};
 use adap_rpf::sample::goal_trajectory;
 use adap_rpf::{Command, Instant, Observation, PersonObs, Planner, PlannerConfig, Pose2, Vec2};
@@ -310,7 +310,14 @@ impl Tracker {
                 ));
             }
         }
-        let cmd = self.mppi.solve(&cfg, robot, &self.goals, &keep);
+        // The planner's line-of-sight term too, to the predicted target (off by default).
+        let sight = self
+            .preds
+            .target()
+            .and_then(|t| Sight::new(&cfg, &self.preds[t].path));
+        let cmd = self
+            .mppi
+            .solve(&cfg, robot, &self.goals, &keep, sight.as_ref());
         drop(keep);
         // The same speed-and-separation guard as the planner's (`adap_rpf::guard`): a
         // safety layer of the robot, not part of either method.

@@ -30,7 +30,7 @@ fn full_message() -> TelemetryMsg {
         critics: [0.5, 1.25, 2.0, 3.5, 0.0625],
         total: 7.3125,
         // bfloat16-exact values, every critic distinct.
-        rollout_critics: [12.5, 0.375, 3.0, 1024.0, 0.0078125, 96.0].map(Bf16::from_f32),
+        rollout_critics: [12.5, 0.375, 3.0, 1024.0, 0.0078125, 96.0, 2.25].map(Bf16::from_f32),
         compute_us: 4321,
         max_wake_late_us: 70_000,
         overruns: 5,
