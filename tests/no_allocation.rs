@@ -82,6 +82,8 @@ fn no_allocation_with_occlusions_and_search() {
         cfg.mppi.restart_seed = adap_rpf::config::RestartSeed::Detour;
         cfg.mppi.restart_samples = 32;
         cfg.predict.auto_smooth = 0.05;
+        cfg.mppi.sight_radius = 0.8;
+        cfg.sample.camera_follows_target = true;
         occlusions_and_search(cfg, jitter);
     }
 }
