@@ -923,7 +923,7 @@ impl PlannerConfig {
         non_negative("planner.mppi.w_target", m.w_target)?;
         non_negative("planner.mppi.collision_radius", m.collision_radius)?;
         non_negative("planner.mppi.w_collision", m.w_collision)?;
-        non_negative("planner.mppi.sight_radius", m.sight_radius)?;
+        non_negative_upto("planner.mppi.sight_radius", m.sight_radius, 5.0)?;
         non_negative("planner.mppi.w_sight", m.w_sight)?;
         finite("planner.mppi.body_offset", m.body_offset)?;
         if m.body_offset.abs() > 2.0 {

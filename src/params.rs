@@ -251,7 +251,7 @@ pub const PARAMS: &[Param] = &[
     p("planner.mppi.collision_radius", "m", "—", NON_NEG,
         "steep keep-out around every person, target included (0 = off)"),
     p("planner.mppi.w_collision", "", "—", NON_NEG, "weight of that keep-out"),
-    p("planner.mppi.sight_radius", "m", "—", NON_NEG,
+    p("planner.mppi.sight_radius", "m", "—", incl(0.0, 5.0),
         "line of sight to the target: people predicted between robot and target nearer the sight line than this cost (0 = off)"),
     p("planner.mppi.w_sight", "", "—", NON_NEG, "weight of that line-of-sight term"),
     p("planner.mppi.body_offset", "m", "—", incl(-2.0, 2.0),

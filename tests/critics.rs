@@ -149,9 +149,6 @@ fn disabling_an_mppi_critic_changes_the_command_and_zeroes_its_cost() {
     // Room to reverse: with the default −0.2 m/s, backing away from the approaching target
     // saturates at the limit with and without the target clearance, hiding its effect.
     cfg.limits.v_min = -0.5;
-    // The line of sight is off by default (radius 0); on here, where the pedestrian stands
-    // between the robot and the target, 0.5 m from the sight line.
-    cfg.mppi.sight_radius = 0.8;
     let command = |p: &Planner| {
         (
             p.mppi().nominal_v()[0].to_bits(),
@@ -160,7 +157,16 @@ fn disabling_an_mppi_critic_changes_the_command_and_zeroes_its_cost() {
     };
     for c in MppiCritic::ALL {
         let (frames, map) = mppi_scene(c);
+        // The line of sight is off by default (radius 0); on for its own case, where the
+        // pedestrian stands between the robot and the target, 0.5 m from the sight line.
+        let mut cfg = cfg;
+        if c == MppiCritic::Sight {
+            cfg.mppi.sight_radius = 0.8;
+        }
         let on = run(cfg, &frames, Some(&map));
+        if c == MppiCritic::Sight {
+            assert!(on.diagnostics().mppi.optimal_critics[c.index()] > 0.0);
+        }
         assert!(
             on.diagnostics().mppi.steps > 0,
             "{:?}",
@@ -266,7 +272,8 @@ fn a_keepout_decay_weighs_far_predictions_less() {
 /// near the line from the robot to the target blocks less of it. The target walks ahead
 /// along +x, 3 m away; someone stands 1.5 m ahead, 0.25 m to the left of that line. The
 /// optimal rollout planned with the term has a smaller line-of-sight cost (summed over its
-/// steps, radius 0.8 m, the target's path known exactly here) than the one planned without.
+/// steps, radius 0.8 m, against the planner's prediction of the target) than the one
+/// planned without.
 #[test]
 fn the_line_of_sight_term_keeps_a_pedestrian_off_the_sight_line() {
     use adap_rpf::mppi::model::sight_cost;
@@ -280,8 +287,8 @@ fn the_line_of_sight_term_keeps_a_pedestrian_off_the_sight_line() {
         })
         .collect();
     let ped = Vec2::new(1.5, 0.25);
-    // The optimal rollout's line-of-sight cost (the target at 1 m/s from x = 3.5 at the
-    // last cycle) and the planner's own figure for it.
+    // The optimal rollout's line-of-sight cost (against the planner's own prediction of
+    // the target) and the planner's own figure for it.
     let blocked = |cfg: PlannerConfig| {
         let p = run(cfg, &frames, None);
         assert!(
@@ -289,9 +296,11 @@ fn the_line_of_sight_term_keeps_a_pedestrian_off_the_sight_line() {
             "{:?}",
             p.diagnostics().status
         );
+        let preds = p.predictions();
+        let target = &preds[preds.target().unwrap()].path;
         let mut sum = 0.0;
         for (k, q) in p.mppi().optimal()[1..].iter().enumerate() {
-            let g = Vec2::new(3.5 + 0.1 * (k + 1) as f32, 0.0);
+            let g = target[k + 1];
             sum += sight_cost((g.x - q.x, g.y - q.y), (ped.x - q.x, ped.y - q.y), 0.64);
         }
         let planned = p.diagnostics().mppi.optimal_critics[MppiCritic::Sight.index()];
@@ -302,9 +311,8 @@ fn the_line_of_sight_term_keeps_a_pedestrian_off_the_sight_line() {
     on.mppi.sight_radius = 0.8;
     // Strong enough to move this one plan clearly (the default weight nudges it).
     on.mppi.w_sight = 50.0;
-    let (b_off, planned_off) = blocked(off);
+    let (b_off, _) = blocked(off);
     let (b_on, planned_on) = blocked(on);
-    assert_eq!(planned_off, 0.0, "off by default");
     // The planner's figure is this cost times the weight.
     assert!(
         (planned_on - on.mppi.w_sight * b_on).abs() <= 1e-3 * planned_on.max(1.0),

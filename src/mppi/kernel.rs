@@ -335,16 +335,18 @@ impl Scratch {
                     }
                 }
                 let (r2, wgt) = (r * r, si.weight);
-                for ch in 0..nch {
-                    let (xs, ys) = (&self.x[ch], &self.y[ch]);
-                    let mut acc = self.cost[ch];
-                    for &(qx, qy, _, _) in &act[..no] {
-                        for l in 0..LANES {
-                            let a = (g.x - xs[l], g.y - ys[l]);
-                            acc[l] += wgt * sight_cost(a, (qx - xs[l], qy - ys[l]), r2);
+                if no > 0 {
+                    for ch in 0..nch {
+                        let (xs, ys) = (&self.x[ch], &self.y[ch]);
+                        let mut acc = self.cost[ch];
+                        for &(qx, qy, _, _) in &act[..no] {
+                            for l in 0..LANES {
+                                let a = (g.x - xs[l], g.y - ys[l]);
+                                acc[l] += wgt * sight_cost(a, (qx - xs[l], qy - ys[l]), r2);
+                            }
                         }
+                        self.cost[ch] = acc;
                     }
-                    self.cost[ch] = acc;
                 }
             }
         }

@@ -657,6 +657,79 @@ mod tests {
     /// with only that group's samples: command, nominal, optimal rollout and costs bit for
     /// bit, with and without an acceleration bound; and after every solve, adopted or not,
     /// the optimal rollout is the returned sequence's.
+    /// The fused kernel's line-of-sight cost is the exact rollout's: the nominal sample
+    /// (chunk 0, lane 0, rolled out without noise) costs more with the term than without by
+    /// what `rollout_optimal` adds for the same sequence (up to the kernel's approximate
+    /// sin/cos), and a pedestrian far off every sight line (pruned) adds nothing. The
+    /// keep-outs have no radius or weight, so only the line of sight differs.
+    #[test]
+    fn the_kernel_and_the_exact_rollout_agree_on_the_line_of_sight() {
+        let mut cfg = PlannerConfig::default();
+        cfg.mppi.sight_radius = 0.8;
+        let steps = cfg.horizon;
+        let mut m = Mppi::new(3);
+        m.u_v[..steps].fill(0.8);
+        m.u_w[..steps].fill(0.2);
+        let target: [Vec2; MAX_HORIZON + 1] =
+            core::array::from_fn(|k| Vec2::new(3.0 + 0.1 * k as f32, 0.5));
+        let peds: [[Vec2; MAX_HORIZON + 1]; 3] = [
+            core::array::from_fn(|k| Vec2::new(1.5, 1.6 - 0.12 * k as f32)),
+            core::array::from_fn(|k| Vec2::new(3.2 - 0.1 * k as f32, 0.1)),
+            [Vec2::new(-4.0, 4.0); MAX_HORIZON + 1],
+        ];
+        let keep = |n: usize| -> std::vec::Vec<KeepOut<'_>> {
+            peds[..n]
+                .iter()
+                .map(|path| KeepOut {
+                    path,
+                    radius: 0.0,
+                    weight: 0.0,
+                    critic: MppiCritic::Encroachment,
+                })
+                .collect()
+        };
+        let goals: [Vec2; MAX_HORIZON] =
+            core::array::from_fn(|k| Vec2::new(0.08 * (k + 1) as f32, 0.0));
+        let sight = Sight::new(&cfg, &target).unwrap();
+        let params = kernel::Params::from_config(&cfg, kernel::LANES, steps);
+        let offsets = [(0usize, 0usize); MAX_HORIZON];
+        let start = Pose2::new(0.0, 0.0, 0.0);
+        let nominal = |m: &mut Mppi, ko: &[KeepOut<'_>], s: Option<&Sight<'_>>| {
+            let Mppi {
+                scratch,
+                u_v,
+                u_w,
+                bank,
+                ..
+            } = m;
+            scratch.rollout::<false>(
+                &params, start, &goals, ko, s, None, u_v, u_w, bank, &offsets,
+            );
+            scratch.cost[0][0]
+        };
+        let (k_on, k_off) = (
+            nominal(&mut m, &keep(3), Some(&sight)),
+            nominal(&mut m, &keep(3), None),
+        );
+        let k_near = nominal(&mut m, &keep(2), Some(&sight));
+        let (o_on, parts) = m.rollout_optimal(&params, start, &goals, &keep(3), Some(&sight));
+        let (o_off, parts_off) = m.rollout_optimal(&params, start, &goals, &keep(3), None);
+        let (kd, od) = (k_on - k_off, o_on - o_off);
+        assert!(od > 1.0, "the scene must block the sight line: {od}");
+        assert!((kd - od).abs() <= 1e-4 * od, "kernel {kd}, exact {od}");
+        let part = parts[MppiCritic::Sight.index()];
+        assert!(
+            (part - od).abs() <= 1e-4 * od,
+            "breakdown {part}, difference {od}"
+        );
+        assert_eq!(parts_off[MppiCritic::Sight.index()], 0.0);
+        assert_eq!(
+            k_near.to_bits(),
+            k_on.to_bits(),
+            "the far pedestrian costs nothing"
+        );
+    }
+
     #[test]
     fn a_losing_restart_changes_nothing_and_the_optimal_rollout_is_the_plan() {
         for accel in [0.0, 1.0] {

@@ -42,13 +42,15 @@ pub fn encroachment(d2: f32, d_safe2: f32) -> f32 {
 /// `b` = pedestrian − robot (the robot at its pose origin, where the sensor is), the
 /// pedestrian stands between the two when the projection s = a·b / |a|² lies in (0, 1),
 /// and then costs max(0, r² − d⊥²) with d⊥² = |b|² − s·(a·b) their squared distance from
-/// the sight line; `r2` = r². Zero otherwise, and for a target on top of the robot.
+/// the sight line; `r2` = r². Zero otherwise, for a target within 1 mm of the robot, and
+/// for non-finite input.
 #[inline(always)]
 pub fn sight_cost(a: (f32, f32), b: (f32, f32), r2: f32) -> f32 {
     let aa = a.0 * a.0 + a.1 * a.1;
     let ab = a.0 * b.0 + a.1 * b.1;
-    // Branch-free in the kernel's lanes: s outside (0, 1) selects zero.
-    let s = ab / fast_max(aa, 1e-6);
+    // Branch-free in the kernel's lanes: s outside (0, 1) selects zero; a target within
+    // 1 mm of the robot gives s = 2 (a select, not a branch).
+    let s = if aa > 1e-6 { ab / aa } else { 2.0 };
     let d2 = b.0 * b.0 + b.1 * b.1 - s * ab;
     let between = if s > 0.0 && s < 1.0 { 1.0 } else { 0.0 };
     between * fast_max(r2 - d2, 0.0)
@@ -322,8 +324,11 @@ mod tests {
         let rot = |x: f32, y: f32| (c2 * x - s2 * y, s2 * x + c2 * y);
         let r = sight_cost(rot(4.0, 0.0), rot(1.0, 0.3), 0.64);
         assert!((r - 0.55).abs() < 1e-5, "{r}");
-        // A target on the robot: finite, zero.
+        // A target on the robot or within 1 mm of it, or non-finite input: zero.
         assert_eq!(sight_cost((0.0, 0.0), (1.0, 0.0), 0.64), 0.0);
+        assert_eq!(sight_cost((0.0005, 0.0), (0.0001, 0.0), 0.64), 0.0);
+        assert_eq!(sight_cost((f32::NAN, 0.0), (1.0, 0.0), 0.64), 0.0);
+        assert_eq!(sight_cost((4.0, 0.0), (f32::INFINITY, 0.0), 0.64), 0.0);
     }
 
     #[test]

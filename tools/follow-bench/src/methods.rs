@@ -271,8 +271,9 @@ impl Tracker {
 
     /// Tracks `self.goals` with MPPI, keeping clear of the pedestrians and the target with
     /// the same keep-outs the planner builds (encroachment, target clearance and, when
-    /// configured, the steeper collision keep-out around everyone), and the planner's
-    /// speed-and-separation guard on the command.
+    /// configured, the steeper collision keep-out around everyone), the line of sight to
+    /// the predicted target when `mppi.sight_radius` is set (off by default), and the
+    /// planner's speed-and-separation guard on the command.
     fn solve(&mut self, robot: Pose2, velocity: Command) -> Command {
         let cfg = self.cfg;
         self.steps = cfg.horizon;
