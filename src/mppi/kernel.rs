@@ -324,10 +324,7 @@ impl Scratch {
                 let (sx0, sx1) = (fold_min(&lo_x).min(g.x) - r, fold_max(&hi_x).max(g.x) + r);
                 let (sy0, sy1) = (fold_min(&lo_y).min(g.y) - r, fold_max(&hi_y).max(g.y) + r);
                 let mut no = 0;
-                for ko in keepouts
-                    .iter()
-                    .filter(|k| k.critic == MppiCritic::Encroachment)
-                {
+                for ko in Sight::occluders(keepouts) {
                     let q = ko.path[t + 1];
                     if q.x > sx0 && q.x < sx1 && q.y > sy0 && q.y < sy1 && no < act.len() {
                         act[no] = (q.x, q.y, 0.0, 0.0);

@@ -56,6 +56,17 @@ impl<'a> Sight<'a> {
             weight,
         })
     }
+
+    /// Who can stand in the line of sight: the people given with an encroachment keep-out
+    /// (the pedestrians; the target's own zone is its clearance). The one rule the kernel
+    /// and the exact rollout share.
+    pub(crate) fn occluders<'k>(
+        keepouts: &'k [KeepOut<'k>],
+    ) -> impl Iterator<Item = &'k KeepOut<'k>> + 'k {
+        keepouts
+            .iter()
+            .filter(|k| k.critic == MppiCritic::Encroachment)
+    }
 }
 
 /// Work counters and costs of one MPPI solve.
@@ -502,10 +513,7 @@ impl Mppi {
                 let g = si.target[t + 1];
                 let a = (g.x - pose.x, g.y - pose.y);
                 let r2 = si.radius * si.radius;
-                for ko in keepouts
-                    .iter()
-                    .filter(|k| k.critic == MppiCritic::Encroachment)
-                {
+                for ko in Sight::occluders(keepouts) {
                     let q = ko.path[t + 1];
                     let c = si.weight * model::sight_cost(a, (q.x - pose.x, q.y - pose.y), r2);
                     cost += c;
